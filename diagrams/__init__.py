@@ -1,0 +1,1 @@
+"""Diagram builders: they only wire the blocks of `systems/` around the plant."""

@@ -1,0 +1,1 @@
+"""Controller and plant blocks of cpstep: one block per file, a numpy core plus a LeafSystem."""

@@ -1,0 +1,93 @@
+"""Input checks shared by every block: a bad value raises ValueError naming the field and range.
+
+Each parameter dataclass calls these from its ``validate()`` so that a wrong YAML entry fails
+at build time with a message such as ``gait.t_ssp = -0.6 s: must be > 0``, never as a NaN or a
+hang deep inside a simulation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import numpy as np
+
+
+def _fmt(value) -> str:
+    return np.array2string(np.asarray(value), precision=6) if np.ndim(value) else f"{value:g}"
+
+
+def require_finite(name: str, value) -> None:
+    """Raise unless every entry of ``value`` is a finite number."""
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} = {_fmt(value)}: must be finite (no NaN or inf)")
+
+
+def require_positive(name: str, value, *, unit: str = "") -> None:
+    """Raise unless every entry of ``value`` is finite and > 0."""
+    require_finite(name, value)
+    if np.any(np.asarray(value, dtype=float) <= 0.0):
+        raise ValueError(f"{name} = {_fmt(value)} {unit}: must be > 0".replace("  ", " "))
+
+
+def require_nonnegative(name: str, value, *, unit: str = "") -> None:
+    """Raise unless every entry of ``value`` is finite and >= 0."""
+    require_finite(name, value)
+    if np.any(np.asarray(value, dtype=float) < 0.0):
+        raise ValueError(f"{name} = {_fmt(value)} {unit}: must be >= 0".replace("  ", " "))
+
+
+def require_in_range(
+    name: str,
+    value,
+    low: float,
+    high: float,
+    *,
+    unit: str = "",
+    low_open: bool = False,
+    high_open: bool = False,
+) -> None:
+    """Raise unless every entry of ``value`` lies in [low, high] (or the open variants)."""
+    require_finite(name, value)
+    arr = np.asarray(value, dtype=float)
+    bad_low = np.any(arr <= low) if low_open else np.any(arr < low)
+    bad_high = np.any(arr >= high) if high_open else np.any(arr > high)
+    if bad_low or bad_high:
+        lb = "(" if low_open else "["
+        hb = ")" if high_open else "]"
+        raise ValueError(
+            f"{name} = {_fmt(value)} {unit}: must lie in {lb}{low:g}, {high:g}{hb}".replace(
+                "  ", " "
+            )
+        )
+
+
+def require_length(name: str, value: Iterable, length: int) -> None:
+    """Raise unless ``value`` has exactly ``length`` entries."""
+    n = len(list(value))
+    if n != length:
+        raise ValueError(f"{name} has {n} entries: must have exactly {length}")
+
+
+def require_ordered(name_low: str, low: float, name_high: str, high: float) -> None:
+    """Raise unless low <= high (both finite)."""
+    require_finite(name_low, low)
+    require_finite(name_high, high)
+    if not low <= high:
+        raise ValueError(f"{name_low} = {low:g} must be <= {name_high} = {high:g}")
+
+
+def require_choice(name: str, value: str, choices: Iterable[str]) -> None:
+    """Raise unless ``value`` is one of ``choices``."""
+    choices = list(choices)
+    if value not in choices:
+        raise ValueError(f"{name} = {value!r}: must be one of {choices}")
+
+
+def is_finite_scalar(value) -> bool:
+    """True for a finite real number."""
+    try:
+        return math.isfinite(float(value))
+    except (TypeError, ValueError):
+        return False
