@@ -1,0 +1,352 @@
+"""Swing-foot trajectory: cubic x/y to the stepping controller's F_des, re-targeted online.
+
+The paper (Sec. VI-B): "the reference foot trajectories are interpolated using the cubic
+polynomial function from the initial swing foot position to F_x^des", with F^des and
+T_ssp^opt from the stepping controller, eq. (7), changing during the swing.
+
+- x, y: a cubic Hermite segment from (p0, v0) at t0 to (F_des, 0) at T_ssp. The first segment
+  of an SSP starts at the lift-off point with zero velocity at t0 = 0. When F_des or T_ssp
+  changes mid-swing, a new segment starts from the CURRENT position and velocity of the old
+  one, so that position and velocity stay continuous and the foot still lands on the new
+  target, at zero velocity, at the new T_ssp. Changes with less than `retarget_lock_time`
+  left are ignored (the stepping controller freezes 0.1 s before landing anyway).
+- z: cubic up to the apex at mid-SSP and cubic down to the ground (the published profile,
+  apex 0.055 m), as a function of a normalised phase s in [0, 1], s = t / T_ssp nominally.
+  On a change of T_ssp the phase is re-timed from its current value and rate:
+  s(t0 + tau) = s0 + sd0 tau + c tau^2 with s(T_ssp) = 1, so z and zdot stay continuous and
+  the foot lands at T_ssp with zero vertical velocity. If that quadratic would not be
+  monotone (T_ssp lengthened a lot late in the swing), s is re-timed linearly instead
+  (z continuous, zdot jumps). Either way s stays in [0, 1], so z >= stance_z.
+- orientation: flat (roll = pitch = 0), yaw held at `foot_yaw`.
+- feet hold still in DSP; the support foot holds still in SSP.
+
+Timing: the time in the SSP is gait_phase[2] (t_in_phase); the landing time is the pattern
+generator's T_ssp in force, gait_phase[3] (`landing_time_source = "gait_phase"`, default: the
+pattern generator owns the clock that ends the SSP), or step_update[2]. The target is
+step_update[0:2] (F_des), or gait_phase[6:8] (F_ref,1) when `step_update` is not connected.
+
+Ports of `SwingFootTrajectory`:
+- inputs: `gait_phase` (8, contract), `step_update` (3: F_des x, y, T_ssp_des; optional),
+  `foot_positions` (4: left x, y, right x, y; read once, to initialise the held foot positions;
+  optional, else `initial_left_xy`/`initial_right_xy`).
+- outputs: `left_foot_pose`, `right_foot_pose` (4: x, y, z, yaw; the desired position of the
+  foot reference point and the yaw, world frame; roll = pitch = 0), `left_foot_velocity`,
+  `right_foot_velocity` (3: xdot, ydot, zdot), `left_foot_acceleration`,
+  `right_foot_acceleration` (3). The reference point is the point of the sole directly below
+  the ankle joint; its z on the ground is `stance_z` (0.0; the ankle joint is 0.1585 m above).
+
+`FootTargetComposer` (end of file) adds the ZMP controller's offsets de_L, de_R (dz, roll,
+pitch) to these poses and outputs the IK's 6-vector foot targets [x, y, z, roll, pitch, yaw].
+
+State (discrete, one vector; see `_I`): the held position of each foot, the lift-off point and
+the current Hermite segment, updated by a periodic event at `control_period` (SSP start latches
+the lift-off, a change of step_update re-targets, SSP end lands). Outputs are computed on demand:
+they apply the same update logic to the current inputs first, so they never lag the state.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from systems.validation import require_choice, require_finite, require_in_range, require_length
+
+
+@dataclass
+class SwingFootParams:
+    """Parameters of the swing-foot trajectory."""
+
+    apex_height: float = 0.06  # m, swing apex above the higher of lift-off/landing (pub. 0.055)
+    stance_z: float = 0.0  # m, z of the foot reference point when the foot is on the ground
+    foot_yaw: float = 0.0  # rad, yaw of both feet (held)
+    control_period: float = 0.0005  # s, period of the state update (2 kHz control loop)
+    retarget_lock_time: float = 0.02  # s, no re-targeting when less than this is left of the SSP
+    retarget_tolerance: float = 1e-9  # m or s, smaller changes of F_des / T_ssp are ignored
+    landing_time_source: str = "gait_phase"  # "gait_phase" (T_ssp in force) or "step_update"
+    initial_left_xy: list[float] = field(default_factory=lambda: [0.0, 0.1225])  # m
+    initial_right_xy: list[float] = field(default_factory=lambda: [0.0, -0.1225])  # m
+
+    def validate(self, prefix: str = "swing_foot") -> None:
+        require_in_range(f"{prefix}.apex_height", self.apex_height, 0.02, 0.15, unit="m")
+        require_in_range(f"{prefix}.stance_z", self.stance_z, 0.0, 0.5, unit="m")
+        require_in_range(f"{prefix}.foot_yaw", self.foot_yaw, -np.pi, np.pi, unit="rad")
+        require_in_range(f"{prefix}.control_period", self.control_period, 1e-5, 0.01, unit="s")
+        require_in_range(
+            f"{prefix}.retarget_lock_time", self.retarget_lock_time, 1e-3, 0.2, unit="s"
+        )
+        require_in_range(f"{prefix}.retarget_tolerance", self.retarget_tolerance, 0.0, 1e-3)
+        require_choice(
+            f"{prefix}.landing_time_source", self.landing_time_source, ["gait_phase", "step_update"]
+        )
+        for name in ("initial_left_xy", "initial_right_xy"):
+            require_length(f"{prefix}.{name}", getattr(self, name), 2)
+            require_finite(f"{prefix}.{name}", getattr(self, name))
+
+
+class _I:
+    """Layout of the state vector."""
+
+    INIT = 0  # 1.0 once the held positions are initialised
+    ACTIVE = 1  # 1.0 while a swing is in progress
+    RIGHT = 2  # 1.0 if the right foot swings
+    K = 3  # ssp index of the swing in progress
+    HELD_L = slice(4, 7)  # held left foot x, y, z
+    HELD_R = slice(7, 10)  # held right foot x, y, z
+    LIFT = slice(10, 13)  # lift-off point x, y, z
+    T0 = 13  # start time (in SSP) of the current Hermite segment
+    P0 = slice(14, 16)  # its start position x, y
+    V0 = slice(16, 18)  # its start velocity x, y
+    TARGET = slice(18, 20)  # its end position (F_des x, y)
+    T = 20  # its end time (T_ssp)
+    S0 = 21  # height phase at T0
+    SD0 = 22  # height phase rate ds/dt at T0
+    SIZE = 23
+
+
+def cubic_hermite(p0, v0, p1, v1, t0: float, t1: float, t: float):
+    """Cubic through (p0, v0) at t0 and (p1, v1) at t1; returns position, velocity, accel at t.
+
+    Per component of the (equal-length) vectors; t is clamped to [t0, t1].
+    """
+    d = t1 - t0
+    u = min(max((t - t0) / d, 0.0), 1.0)
+    u2, u3 = u * u, u * u * u
+    h00, h10, h01, h11 = 2 * u3 - 3 * u2 + 1, u3 - 2 * u2 + u, -2 * u3 + 3 * u2, u3 - u2
+    g00, g10, g01, g11 = 6 * u2 - 6 * u, 3 * u2 - 4 * u + 1, -6 * u2 + 6 * u, 3 * u2 - 2 * u
+    k00, k10, k01, k11 = 12 * u - 6, 6 * u - 4, -12 * u + 6, 6 * u - 2
+    n = len(p0)
+    p, v, a = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        a0, b0, a1, b1 = float(p0[i]), d * float(v0[i]), float(p1[i]), d * float(v1[i])
+        p[i] = h00 * a0 + h10 * b0 + h01 * a1 + h11 * b1
+        v[i] = (g00 * a0 + g10 * b0 + g01 * a1 + g11 * b1) / d
+        a[i] = (k00 * a0 + k10 * b0 + k01 * a1 + k11 * b1) / (d * d)
+    return p, v, a
+
+
+def _require_all_finite(named) -> None:
+    """Fast finiteness check of several inputs; names the bad one."""
+    if not np.isfinite(np.concatenate([np.ravel(v) for _, v in named])).all():
+        for name, v in named:
+            require_finite(name, v)
+
+
+def height_profile(s: float, z_lift: float, z_land: float, apex: float):
+    """Swing height z(s) and dz/ds, d2z/ds2 for the phase s in [0, 1].
+
+    Cubic from z_lift up to z_top = max(z_lift, z_land) + apex at s = 0.5, cubic down to z_land
+    at s = 1, zero slope at s = 0, 0.5, 1. Each piece is monotone, so z >= min(z_lift, z_land).
+    """
+    s = min(max(s, 0.0), 1.0)
+    z_top = max(z_lift, z_land) + apex
+    if s <= 0.5:
+        z_a, dz, u = z_lift, z_top - z_lift, 2.0 * s
+    else:
+        z_a, dz, u = z_top, z_land - z_top, 2.0 * s - 1.0
+    z = z_a + dz * (3 * u * u - 2 * u**3)
+    dz_ds = dz * (6 * u - 6 * u * u) * 2.0
+    d2z_ds2 = dz * (6 - 12 * u) * 4.0
+    return z, dz_ds, d2z_ds2
+
+
+class SwingFootCore:
+    """Numpy core: `advance` applies the update logic, `evaluate` gives poses and rates."""
+
+    def __init__(self, *, params: SwingFootParams):
+        params.validate()
+        self.params = params
+
+    def initial_state(self) -> np.ndarray:
+        x = np.zeros(_I.SIZE)
+        p = self.params
+        x[_I.HELD_L] = [*p.initial_left_xy, p.stance_z]
+        x[_I.HELD_R] = [*p.initial_right_xy, p.stance_z]
+        x[_I.T] = 1.0
+        return x
+
+    def advance(self, x, gait_phase, target_xy, landing_time, foot_positions=None) -> np.ndarray:
+        """New state from state x and the inputs (pure: x is not modified).
+
+        gait_phase: the contract's 8-vector; target_xy: F_des (2); landing_time: T_ssp in
+        force; foot_positions (4) initialise the held feet on the first call, if given.
+        """
+        p = self.params
+        x = np.array(x, dtype=float)
+        gait_phase = np.asarray(gait_phase, dtype=float)
+        _require_all_finite(
+            (
+                ("gait_phase", gait_phase),
+                ("swing target F_des", target_xy),
+                ("swing landing time T_ssp", landing_time),
+            )
+        )
+        if x[_I.INIT] < 0.5:
+            if foot_positions is not None:
+                require_finite("foot_positions", foot_positions)
+                x[_I.HELD_L] = [foot_positions[0], foot_positions[1], p.stance_z]
+                x[_I.HELD_R] = [foot_positions[2], foot_positions[3], p.stance_z]
+            x[_I.INIT] = 1.0
+        is_ssp = gait_phase[0] > 0.5
+        k = int(round(gait_phase[1]))
+        t = float(gait_phase[2])
+        if x[_I.ACTIVE] > 0.5 and (not is_ssp or k != int(x[_I.K])):
+            # Landing: the swing ends on its target, on the ground.
+            held = _I.HELD_R if x[_I.RIGHT] > 0.5 else _I.HELD_L
+            x[held] = [x[_I.TARGET][0], x[_I.TARGET][1], p.stance_z]
+            x[_I.ACTIVE] = 0.0
+        if not is_ssp:
+            return x
+        lock = p.retarget_lock_time
+        if x[_I.ACTIVE] < 0.5:
+            if k < 1:
+                raise ValueError(f"gait_phase: SSP with ssp_index = {k}: must be >= 1")
+            right = k % 2 == 1  # odd SSPs are left support: the right foot swings
+            held = _I.HELD_R if right else _I.HELD_L
+            x[_I.ACTIVE], x[_I.RIGHT], x[_I.K] = 1.0, float(right), float(k)
+            x[_I.LIFT] = x[held]
+            x[_I.T0], x[_I.S0] = 0.0, 0.0
+            x[_I.P0] = x[held][:2]
+            x[_I.V0] = 0.0
+            x[_I.TARGET] = target_xy
+            x[_I.T] = max(float(landing_time), t + lock, lock)
+            x[_I.SD0] = 1.0 / x[_I.T]
+            return x
+        tol = p.retarget_tolerance
+        changed = (
+            abs(target_xy[0] - x[18]) > tol
+            or abs(target_xy[1] - x[19]) > tol
+            or abs(landing_time - x[_I.T]) > tol
+        )
+        t_c = min(max(t, x[_I.T0]), x[_I.T])
+        if changed and x[_I.T] - t_c > lock:
+            pos, vel, _ = cubic_hermite(
+                x[_I.P0], x[_I.V0], x[_I.TARGET], np.zeros(2), x[_I.T0], x[_I.T], t_c
+            )
+            s, sd, _ = self._phase(x, t_c)
+            x[_I.T0], x[_I.P0], x[_I.V0], x[_I.S0] = t_c, pos, vel, s
+            x[_I.TARGET] = target_xy
+            x[_I.T] = max(float(landing_time), t_c + lock)
+            # Keep ds/dt continuous (quadratic phase) if the phase then stays monotone, i.e.
+            # ds/dt <= 2 (1 - s) / D; else re-time linearly (z continuous, zdot jumps).
+            remaining = x[_I.T] - t_c
+            x[_I.SD0] = sd if sd <= 2.0 * (1.0 - s) / remaining else (1.0 - s) / remaining
+        return x
+
+    @staticmethod
+    def _phase(x, t):
+        """Height phase s(t), ds/dt, d2s/dt2 of the current segment.
+
+        s(t0 + tau) = s0 + sd0 tau + c tau^2 with s(T) = 1 (c = 0 for a nominal swing).
+        """
+        t0, s0, sd0, T = x[_I.T0], x[_I.S0], x[_I.SD0], x[_I.T]
+        d = T - t0
+        c = (1.0 - s0 - sd0 * d) / (d * d)
+        tau = min(max(t, t0), T) - t0
+        if t >= T:
+            return 1.0, 0.0, 0.0
+        return s0 + sd0 * tau + c * tau * tau, sd0 + 2.0 * c * tau, 2.0 * c
+
+    def evaluate(self, x, t_in_phase: float):
+        """Poses (4: x, y, z, yaw), velocities (3), accelerations (3) of the left, right foot.
+
+        Returns a 20-vector [pose_L, vel_L, acc_L, pose_R, vel_R, acc_R].
+        """
+        p = self.params
+        out = np.zeros(20)
+        out[0:3], out[10:13] = x[_I.HELD_L], x[_I.HELD_R]
+        out[3] = out[13] = p.foot_yaw
+        if x[_I.ACTIVE] > 0.5:
+            t = min(max(float(t_in_phase), x[_I.T0]), x[_I.T])
+            pos, vel, acc = cubic_hermite(
+                x[_I.P0], x[_I.V0], x[_I.TARGET], np.zeros(2), x[_I.T0], x[_I.T], t
+            )
+            if t >= x[_I.T]:
+                vel, acc = np.zeros(2), np.zeros(2)
+            s, sd, sdd = self._phase(x, t)
+            z, dz, d2z = height_profile(s, x[_I.LIFT][2], p.stance_z, p.apex_height)
+            o = 10 if x[_I.RIGHT] > 0.5 else 0
+            out[o : o + 3] = [pos[0], pos[1], z]
+            out[o + 4 : o + 7] = [vel[0], vel[1], dz * sd]
+            out[o + 7 : o + 10] = [acc[0], acc[1], d2z * sd * sd + dz * sdd]
+        return out
+
+
+class SwingFootTrajectory(LeafSystem):
+    """Desired poses, velocities and accelerations of both feet (see the module docstring)."""
+
+    def __init__(self, *, params: SwingFootParams | None = None):
+        super().__init__()
+        self._core = SwingFootCore(params=params or SwingFootParams())
+        self._p = self._core.params
+        self._gait = self.DeclareVectorInputPort("gait_phase", 8)
+        self._step = self.DeclareVectorInputPort("step_update", 3)
+        self._feet = self.DeclareVectorInputPort("foot_positions", 4)
+        self._xd = self.DeclareDiscreteState(self._core.initial_state())
+        self.DeclarePeriodicDiscreteUpdateEvent(self._p.control_period, 0.0, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+        self._cache = self.DeclareCacheEntry(
+            "swing foot poses and rates",
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(20)), calc=self._calc),
+            {self.xd_ticket(), self.all_input_ports_ticket()},
+        )
+        ticket = {self._cache.ticket()}
+        for side, o in (("left", 0), ("right", 10)):
+            for name, lo, n in (("pose", 0, 4), ("velocity", 4, 3), ("acceleration", 7, 3)):
+                self.DeclareVectorOutputPort(
+                    f"{side}_foot_{name}",
+                    n,
+                    lambda c, out, a=o + lo, n=n: out.SetFromVector(self._cache.Eval(c)[a : a + n]),
+                    prerequisites_of_calc=ticket,
+                )
+
+    def _advance(self, context) -> np.ndarray:
+        gait = self._gait.Eval(context)
+        if self._step.HasValue(context):
+            step = self._step.Eval(context)
+            require_finite("step_update", step)
+            target = step[0:2]
+            landing = step[2] if self._p.landing_time_source == "step_update" else gait[3]
+        else:
+            target, landing = gait[6:8], gait[3]
+        feet = self._feet.Eval(context) if self._feet.HasValue(context) else None
+        x = context.get_discrete_state(self._xd).get_value()
+        return self._core.advance(x, gait, target, float(landing), feet), gait
+
+    def _update(self, context, discrete_state):
+        x, _ = self._advance(context)
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(x)
+
+    def _calc(self, context, abstract_value):
+        x, gait = self._advance(context)
+        abstract_value.set_value(self._core.evaluate(x, gait[2]))
+
+
+def foot_target(pose, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """IK foot target (6: sole point x, y, z, roll, pitch, yaw) from a desired pose (4: x, y,
+    z, yaw) and a ZMP-controller offset de (3: dz, roll, pitch), see systems.zmp_controller."""
+    return np.array(
+        [pose[0], pose[1], pose[2] + offset[0], offset[1], offset[2], pose[3]], dtype=float
+    )
+
+
+class FootTargetComposer(LeafSystem):
+    """Adds the ZMP controller's offsets de_L, de_R to the swing-foot poses.
+
+    inputs: `left_foot_pose`, `right_foot_pose` (4), `left_foot_offset`, `right_foot_offset`
+    (3; optional, zero when not connected); outputs: `left_foot_target`, `right_foot_target`
+    (6: x, y, z, roll, pitch, yaw, the whole-body IK's foot-target layout).
+    """
+
+    def __init__(self):
+        super().__init__()
+        for side in ("left", "right"):
+            pose = self.DeclareVectorInputPort(f"{side}_foot_pose", 4)
+            off = self.DeclareVectorInputPort(f"{side}_foot_offset", 3)
+            self.DeclareVectorOutputPort(
+                f"{side}_foot_target",
+                6,
+                lambda c, out, pose=pose, off=off: out.SetFromVector(
+                    foot_target(pose.Eval(c), off.Eval(c) if off.HasValue(c) else np.zeros(3))
+                ),
+            )

@@ -1,0 +1,234 @@
+"""Swing-foot trajectory: end points, online re-targeting continuity, height profile, holds."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+from systems.swing_foot import SwingFootCore, SwingFootParams, SwingFootTrajectory
+
+DT = 0.0005
+LEFT0, RIGHT0 = np.array([0.0, 0.1225]), np.array([0.0, -0.1225])
+FEET = np.concatenate([LEFT0, RIGHT0])
+
+
+def gait(t, k=1, T=0.6, ssp=True, fref=(0.0, -0.1225)):
+    return np.array([1.0 if ssp else 0.0, k, t, T, 0.0, 0.1225, *fref])
+
+
+def run_swing(core, schedule, n_end):
+    """Tick the core at 2 kHz; schedule(t) -> (target_xy, T). Returns t, states, evaluations."""
+    x = core.initial_state()
+    ts, xs, evs = [], [], []
+    for i in range(n_end + 1):
+        t = i * DT
+        target, T = schedule(t)
+        g = gait(t, T=T)
+        x = core.advance(x, g, np.asarray(target), T, FEET)
+        ts.append(t)
+        xs.append(x)
+        evs.append(core.evaluate(x, t))
+    return np.array(ts), xs, np.array(evs)
+
+
+def test_nominal_swing_end_points_and_apex():
+    p = SwingFootParams(apex_height=0.06)
+    core = SwingFootCore(params=p)
+    target, T = np.array([0.08, -0.14]), 0.6
+    ts, _, ev = run_swing(core, lambda t: (target, T), int(round(T / DT)))
+    right_pos, right_vel = ev[:, 10:13], ev[:, 14:17]
+    np.testing.assert_allclose(right_pos[0], [*RIGHT0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(right_vel[0], 0.0, atol=1e-12)
+    np.testing.assert_allclose(right_pos[-1], [*target, 0.0], atol=1e-12)
+    np.testing.assert_allclose(right_vel[-1], 0.0, atol=1e-12)
+    # Cubic with zero end velocities: x(T/2) is the mid-point, peak speed 1.5 d / T there.
+    mid = int(round(T / 2 / DT))
+    np.testing.assert_allclose(right_pos[mid, :2], (RIGHT0 + target) / 2, atol=1e-12)
+    np.testing.assert_allclose(
+        np.linalg.norm(right_vel[mid, :2]), 1.5 * np.linalg.norm(target - RIGHT0) / T, rtol=1e-9
+    )
+    # Apex height at mid-swing, and it is the maximum; z >= 0 everywhere.
+    assert right_pos[mid, 2] == pytest.approx(0.06, abs=1e-12)
+    assert np.argmax(right_pos[:, 2]) == mid
+    assert np.all(right_pos[:, 2] >= 0.0)
+    # The support (left) foot does not move.
+    np.testing.assert_allclose(ev[:, 0:3], np.tile([*LEFT0, 0.0], (len(ts), 1)), atol=0)
+    np.testing.assert_allclose(ev[:, 4:10], 0.0, atol=0)
+
+
+def test_velocity_output_is_the_derivative_of_position():
+    core = SwingFootCore(params=SwingFootParams())
+    ts, _, ev = run_swing(core, lambda t: ((0.1, -0.2), 0.6), 1200)
+    pos, vel = ev[:, 10:13], ev[:, 14:17]
+    fd = (pos[2:] - pos[:-2]) / (2 * DT)
+    np.testing.assert_allclose(fd, vel[1:-1], atol=2e-3)  # O(a dt) at the profile's kinks
+
+
+def test_retarget_mid_swing_is_continuous_and_lands_on_new_target():
+    core = SwingFootCore(params=SwingFootParams())
+    t_sw, T_old, T_new = 0.25, 0.6, 0.5
+    old, new = np.array([0.10, -0.1225]), np.array([-0.12, -0.16])  # forward, then back
+
+    def schedule(t):
+        return (new, T_new) if t >= t_sw - 1e-12 else (old, T_old)
+
+    ts, xs, ev = run_swing(core, schedule, int(round(T_new / DT)))
+    i = int(round(t_sw / DT))
+    pos, vel = ev[:, 10:13], ev[:, 14:17]
+    # Finite differences across the switch match the velocity on both sides.
+    for j in (i - 1, i):
+        fd = (pos[j + 1] - pos[j]) / DT
+        np.testing.assert_allclose(fd, 0.5 * (vel[j] + vel[j + 1]), atol=1e-3)
+    # Velocity continuous: the jump is only one tick of acceleration.
+    acc = ev[:, 17:20]
+    assert np.max(np.abs(vel[i] - vel[i - 1])) <= np.max(np.abs(acc[i - 1 : i + 1])) * DT + 1e-9
+    # A naive re-plan from the lift-off point would jump (what this test guards against).
+    naive_x = RIGHT0[0] + (new[0] - RIGHT0[0]) * (3 * (t_sw / T_new) ** 2 - 2 * (t_sw / T_new) ** 3)
+    assert abs(naive_x - pos[i, 0]) > 0.01
+    # Lands on the new target, at the new T_ssp, with zero velocity, on the ground.
+    np.testing.assert_allclose(pos[-1], [*new, 0.0], atol=1e-12)
+    np.testing.assert_allclose(vel[-1], 0.0, atol=1e-12)
+    assert xs[-1][20] == pytest.approx(T_new)
+    assert np.all(pos[:, 2] >= 0.0)
+    # z stayed continuous through the re-timing (no step larger than max |zdot| dt).
+    assert np.max(np.abs(np.diff(pos[:, 2]))) <= np.max(np.abs(vel[:, 2])) * DT * 1.01
+
+
+def test_many_retargets_keep_z_nonnegative_and_land():
+    core = SwingFootCore(params=SwingFootParams(apex_height=0.08))
+    rng = np.random.default_rng(3)
+    times = [(0.05, 0.7), (0.15, 0.45), (0.3, 0.55), (0.42, 0.75), (0.745, 0.6)]
+    changes = {
+        int(round(t / DT)): (np.array([rng.uniform(-0.2, 0.2), rng.uniform(-0.3, -0.1)]), T)
+        for t, T in times
+    }
+    state = {"target": np.array([0.0, -0.1225]), "T": 0.6}
+
+    def schedule(t):
+        c = changes.get(int(round(t / DT)))
+        if c is not None:
+            state["target"], state["T"] = c
+        return state["target"], state["T"]
+
+    ts, xs, ev = run_swing(core, schedule, int(round(0.75 / DT)))
+    pos, vel = ev[:, 10:13], ev[:, 14:17]
+    assert np.all(pos[:, 2] >= 0.0)
+    assert np.max(np.abs(np.diff(pos, axis=0))) < 0.005  # no jumps at 2 kHz
+    # The change at 0.745 s came inside the 0.02 s lock window: ignored. The foot lands at
+    # 0.75 s on the target of the change at 0.42 s, at rest.
+    assert xs[-1][20] == pytest.approx(0.75)
+    np.testing.assert_allclose(pos[-1], [*changes[int(round(0.42 / DT))][0], 0.0], atol=1e-12)
+    np.testing.assert_allclose(vel[-1], 0.0, atol=1e-12)
+
+
+class _ScriptedGait(LeafSystem):
+    """gait_phase of a walk in place: initial DSP, then SSP 0.6 s / DSP 0.3 s."""
+
+    def __init__(self, t_init=0.3, t_ssp=0.6, t_dsp=0.3):
+        super().__init__()
+        self._t = (t_init, t_ssp, t_dsp)
+        self.DeclareVectorOutputPort("gait_phase", 8, self._calc)
+
+    def _calc(self, context, out: BasicVector):
+        t_init, t_ssp, t_dsp = self._t
+        t = context.get_time()
+        if t < t_init:
+            out.SetFromVector([0, 0, t, t_ssp, 0, 0.1225, 0, -0.1225])
+            return
+        k, tau = divmod(t - t_init, t_ssp + t_dsp)
+        k = int(k) + 1
+        ssp = tau < t_ssp - 1e-12
+        sup_y = 0.1225 if k % 2 == 1 else -0.1225
+        out.SetFromVector([float(ssp), k, tau if ssp else tau - t_ssp, t_ssp, 0, sup_y, 0, -sup_y])
+
+
+@pytest.mark.slow
+def test_leaf_system_walk_in_place_holds_feet_in_dsp_and_support():
+    builder = DiagramBuilder()
+    gait_src = builder.AddSystem(_ScriptedGait())
+    swing = builder.AddSystem(SwingFootTrajectory(params=SwingFootParams()))
+    feet = builder.AddSystem(ConstantVectorSource(FEET))
+    builder.Connect(gait_src.get_output_port(), swing.GetInputPort("gait_phase"))
+    builder.Connect(feet.get_output_port(), swing.GetInputPort("foot_positions"))
+    logs = {}
+    for name in ("left_foot_pose", "right_foot_pose", "left_foot_velocity", "right_foot_velocity"):
+        logs[name] = builder.AddSystem(VectorLogSink(swing.GetOutputPort(name).size(), DT))
+        builder.Connect(swing.GetOutputPort(name), logs[name].get_input_port())
+    logs["gait"] = builder.AddSystem(VectorLogSink(8, DT))
+    builder.Connect(gait_src.get_output_port(), logs["gait"].get_input_port())
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(2.1)  # initial DSP, SSP 1 (right swings), DSP, SSP 2 (left swings), DSP
+    ctx = sim.get_context()
+    data = {k: v.FindLog(ctx).data().T for k, v in logs.items()}
+    g = data["gait"]
+    is_ssp, k = g[:, 0] > 0.5, np.round(g[:, 1])
+    dsp = ~is_ssp
+    for side in ("left", "right"):
+        pose, vel = data[f"{side}_foot_pose"], data[f"{side}_foot_velocity"]
+        assert np.all(vel[dsp] == 0.0)
+        assert np.all(pose[:, 2] >= 0.0)
+        assert np.max(np.abs(np.diff(pose, axis=0))) < 0.005  # continuous at 2 kHz
+        support = is_ssp & ((k % 2 == 1) if side == "left" else (k % 2 == 0))
+        assert np.all(vel[support] == 0.0)
+        assert np.ptp(pose[support | dsp][:, :2], axis=0).max() < 1e-12  # in-place: never moves
+    assert data["right_foot_pose"][is_ssp & (k == 1), 2].max() == pytest.approx(0.06, abs=1e-4)
+    assert data["left_foot_pose"][is_ssp & (k == 2), 2].max() == pytest.approx(0.06, abs=1e-4)
+
+
+def test_bad_parameters_and_inputs_are_refused():
+    with pytest.raises(ValueError, match="apex_height"):
+        SwingFootParams(apex_height=0.2).validate()
+    with pytest.raises(ValueError, match="landing_time_source"):
+        SwingFootParams(landing_time_source="pg").validate()
+    core = SwingFootCore(params=SwingFootParams())
+    x = core.initial_state()
+    with pytest.raises(ValueError, match="gait_phase"):
+        core.advance(x, gait(0.1) * np.nan, np.zeros(2), 0.6, FEET)
+    with pytest.raises(ValueError, match="F_des"):
+        core.advance(x, gait(0.1), np.array([np.nan, 0.0]), 0.6, FEET)
+
+
+def test_long_late_extension_retimes_linearly_and_still_lands():
+    # T_ssp 0.6 -> 0.8 at 0.45 s: the continuous-rate phase would overshoot, so the phase is
+    # re-timed linearly: z stays continuous and >= 0, and the foot lands at 0.8 s at rest.
+    core = SwingFootCore(params=SwingFootParams())
+    target = np.array([0.05, -0.15])
+
+    def schedule(t):
+        return target, (0.8 if t >= 0.45 - 1e-12 else 0.6)
+
+    ts, xs, ev = run_swing(core, schedule, int(round(0.8 / DT)))
+    z, zdot = ev[:, 12], ev[:, 16]
+    assert np.all(z >= 0.0)
+    assert np.max(np.abs(np.diff(z))) <= np.max(np.abs(zdot)) * DT * 1.01
+    assert z[-1] == 0.0 and zdot[-1] == 0.0
+    assert np.all(np.diff(z[int(round(0.45 / DT)) :]) <= 1e-15)  # keeps descending
+    np.testing.assert_allclose(ev[-1, 10:12], target, atol=1e-12)
+
+
+def test_params_load_from_yaml_and_unknown_fields_are_refused():
+    from pydrake.common.yaml import yaml_load_typed
+
+    p = yaml_load_typed(schema=SwingFootParams, data="apex_height: 0.055\nstance_z: 0.1585\n")
+    assert p.apex_height == 0.055 and p.stance_z == 0.1585
+    p.validate()
+    with pytest.raises(RuntimeError, match="apex_hieght"):
+        yaml_load_typed(schema=SwingFootParams, data="apex_hieght: 0.05\n")
+
+
+def test_foot_target_composer_adds_the_zmp_offsets():
+    from systems.swing_foot import FootTargetComposer
+
+    comp = FootTargetComposer()
+    ctx = comp.CreateDefaultContext()
+    comp.GetInputPort("left_foot_pose").FixValue(ctx, [0.1, 0.12, 0.03, 0.2])
+    comp.GetInputPort("right_foot_pose").FixValue(ctx, [0.0, -0.12, 0.0, -0.1])
+    comp.GetInputPort("left_foot_offset").FixValue(ctx, [0.004, -0.02, 0.05])
+    np.testing.assert_allclose(
+        comp.GetOutputPort("left_foot_target").Eval(ctx), [0.1, 0.12, 0.034, -0.02, 0.05, 0.2]
+    )
+    np.testing.assert_allclose(  # offset not connected: the pose, flat
+        comp.GetOutputPort("right_foot_target").Eval(ctx), [0.0, -0.12, 0.0, 0.0, 0.0, -0.1]
+    )
