@@ -1,0 +1,157 @@
+"""Joint PD gains and gravity compensation (plain and contact-consistent)."""
+
+import numpy as np
+import pytest
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+import models
+from diagrams.tocabi_station import SOLE_CENTRE_IN_FOOT
+from systems.joint_pd import (
+    GravityCompensation,
+    GravityCompensationCore,
+    JointPdParams,
+    PdGain,
+    published_gain,
+    resolve_gains,
+    set_pd_gains,
+)
+
+NAMES = models.ACTUATED_JOINT_NAMES
+
+
+def _plant(params=None):
+    builder = DiagramBuilder()
+    config = MultibodyPlantConfig(time_step=5e-4, discrete_contact_approximation="sap")
+    plant, _ = AddMultibodyPlant(config, builder)
+    model = models.add_tocabi(plant)
+    if params is not None:
+        set_pd_gains(plant, params=params, joint_names=NAMES)
+    plant.Finalize()
+    return plant, model
+
+
+def _core(plant, mode):
+    return GravityCompensationCore(
+        plant=plant,
+        mode=mode,
+        base_body_name=models.PELVIS_BODY,
+        foot_body_names=(models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY),
+        sole_centre_in_foot=(SOLE_CENTRE_IN_FOOT, SOLE_CENTRE_IN_FOOT),
+    )
+
+
+def _standing_q(plant, model, tweak=0.0):
+    context = plant.CreateDefaultContext()
+    models.standing_initial_state(plant, context, model)
+    q = plant.GetPositions(context)
+    if tweak:  # a perturbed, non-symmetric configuration
+        rng = np.random.default_rng(3)
+        q[7:] += tweak * rng.standard_normal(len(q) - 7)
+    return q
+
+
+def test_published_gains_and_overrides():
+    assert published_gain("L_HipYaw_Joint") == PdGain(kp=1800.0, kd=70.0)
+    assert published_gain("R_Knee_Joint") == PdGain(kp=2100.0, kd=90.0)
+    assert published_gain("Waist2_Joint") == PdGain(kp=2200.0, kd=90.0)
+    assert published_gain("L_Shoulder2_Joint") == PdGain(kp=800.0, kd=10.0)
+    assert published_gain("Head_Joint") == PdGain(kp=50.0, kd=2.0)
+    params = JointPdParams(
+        group_gains={"legs": PdGain(kp=3000.0, kd=100.0)},
+        joint_gains={"L_Knee_Joint": PdGain(kp=4000.0, kd=120.0)},
+    )
+    kp, kd = resolve_gains(params, NAMES)
+    i_knee, i_rknee, i_waist = NAMES.index("L_Knee_Joint"), NAMES.index("R_Knee_Joint"), 12
+    assert (kp[i_knee], kd[i_knee]) == (4000.0, 120.0)  # joint beats group
+    assert (kp[i_rknee], kd[i_rknee]) == (3000.0, 100.0)  # group beats published
+    assert (kp[i_waist], kd[i_waist]) == (2200.0, 90.0)  # untouched
+
+
+@pytest.mark.parametrize(
+    "params, field",
+    [
+        (JointPdParams(joint_gains={"L_Knee_Joint": PdGain(kp=-1.0, kd=1.0)}), "L_Knee_Joint'].kp"),
+        (JointPdParams(joint_gains={"R_Knee_Joint": PdGain(kp=1.0, kd=-1.0)}), "R_Knee_Joint'].kd"),
+        (JointPdParams(group_gains={"arms": PdGain(kp=float("nan"), kd=1.0)}), "'arms'].kp"),
+        (JointPdParams(group_gains={"tail": PdGain(kp=1.0, kd=1.0)}), "group_gains key"),
+        (JointPdParams(joint_gains={"Tail_Joint": PdGain(kp=1.0, kd=1.0)}), "Tail_Joint"),
+        (JointPdParams(gravity_compensation="magic"), "gravity_compensation"),
+    ],
+)
+def test_bad_gains_refused_by_name(params, field):
+    with pytest.raises(ValueError, match=field.replace("[", r"\[")):
+        resolve_gains(params, NAMES)
+
+
+def test_gains_reach_the_plant_actuators():
+    params = JointPdParams(joint_gains={"L_Elbow_Joint": PdGain(kp=333.0, kd=3.0)})
+    plant, _ = _plant(params)
+    kp, kd = resolve_gains(params, NAMES)
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        i = NAMES.index(actuator.joint().name())
+        gains = actuator.get_controller_gains()
+        assert (gains.p, gains.d) == (kp[i], kd[i])
+
+
+def test_plain_gravity_compensation_equals_joint_rows_of_gravity_forces():
+    plant, model = _plant()
+    core = _core(plant, "plain")
+    q = _standing_q(plant, model, tweak=0.3)
+    u = core.calc(q)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    tau_g = plant.CalcGravityGeneralizedForces(context)
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        row = actuator.joint().velocity_start()
+        assert u[actuator.input_start()] == pytest.approx(-tau_g[row], abs=1e-9)
+    assert np.max(np.abs(u)) > 1.0  # not trivially zero
+
+
+@pytest.mark.parametrize("shares", [None, (1.0, 0.0), (0.3, 0.7)])
+def test_contact_gravity_compensation_is_a_static_equilibrium(shares):
+    plant, model = _plant()
+    core = _core(plant, "contact")
+    q = _standing_q(plant, model, tweak=0.05)
+    u = core.calc(q, shares)
+    # Recompute independently: the feet wrenches from the core, everything else from the plant.
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    tau_g = plant.CalcGravityGeneralizedForces(context)
+    core.plant.SetPositions(core.context, q)
+    s = np.full(2, 0.5) if shares is None else np.asarray(shares)
+    wrenches = core.foot_wrenches(tau_g, s)
+    residual = tau_g + plant.MakeActuationMatrix() @ u
+    for J, w in zip(core.foot_jacobians(), wrenches, strict=True):
+        residual += J.T @ w
+    assert np.max(np.abs(residual)) < 1e-6  # M * 0 = tau_g + B u + sum J^T w
+    weight = plant.CalcTotalMass(context) * 9.81
+    assert sum(w[5] for w in wrenches) == pytest.approx(weight, rel=1e-6)  # feet carry m g
+    if shares == (1.0, 0.0):
+        assert np.allclose(wrenches[1], 0.0)  # all on the left foot
+    # Not the plain answer: the legs carry the body.
+    plain = _core(plant, "plain").calc(q)
+    knee = NAMES.index("L_Knee_Joint")
+    assert abs(u[knee] - plain[knee]) > 20.0
+
+
+def test_gravity_compensation_system_matches_core():
+    plant, model = _plant()
+    system = GravityCompensation(
+        plant=plant,
+        mode="contact",
+        base_body_name=models.PELVIS_BODY,
+        foot_body_names=(models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY),
+        sole_centre_in_foot=(SOLE_CENTRE_IN_FOOT, SOLE_CENTRE_IN_FOOT),
+    )
+    context = system.CreateDefaultContext()
+    q = _standing_q(plant, model, tweak=0.02)
+    x = np.concatenate([q, np.zeros(plant.num_velocities())])
+    system.GetInputPort("state").FixValue(context, x)
+    expected = _core(plant, "contact").calc(q)
+    np.testing.assert_allclose(system.GetOutputPort("actuation").Eval(context), expected)
+    system.GetInputPort("support_shares").FixValue(context, [1.0, 0.0])
+    expected = _core(plant, "contact").calc(q, (1.0, 0.0))
+    np.testing.assert_allclose(system.GetOutputPort("actuation").Eval(context), expected)

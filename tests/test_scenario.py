@@ -1,0 +1,69 @@
+"""Scenario loading: defaults, the example file, and each bad input refused by field name."""
+
+from pathlib import Path
+
+import pytest
+
+import models
+from diagrams.scenario import Scenario, load_scenario
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "stand_and_push.yaml"
+
+
+def test_example_scenario_loads():
+    scenario = load_scenario(EXAMPLE, joint_names=models.ACTUATED_JOINT_NAMES)
+    assert scenario.name == "stand_and_push"
+    assert scenario.simulation.time_step == 5e-4
+    assert scenario.simulation.contact_approximation == "sap"
+    (push,) = scenario.pushes
+    assert push.impulse() == pytest.approx(15.0)
+    assert push.force(1.1)[0] == pytest.approx(-75.0)  # from the front: -x
+    assert scenario.html_path() == Path("out/stand_and_push.html")
+
+
+def test_defaults_and_partial_yaml():
+    scenario = load_scenario("simulation: {duration: 1.5}\n")
+    assert scenario.simulation.duration == 1.5
+    assert scenario.simulation.time_step == Scenario().simulation.time_step
+    assert scenario.pushes == []
+    text = "pushes:\n  - {magnitude: 225, ssp_index: 5, fraction_left: 0.7}\n"
+    (push,) = load_scenario(text).pushes
+    assert (push.ssp_index, push.fraction_left, push.start_time) == (5, 0.7, None)
+
+
+def test_name_from_file_stem(tmp_path):
+    path = tmp_path / "my_run.yaml"
+    path.write_text("simulation: {duration: 1.0}\n")
+    assert load_scenario(path).name == "my_run"
+
+
+BAD = [
+    ("simulaton: {duration: 1}", "scenario.simulaton: unknown field"),
+    ("simulation: {tim_step: 0.001}", "scenario.simulation.tim_step: unknown field"),
+    ("pushes: [{magnitude: 5, start_time: 1, strength: 3}]", r"scenario.pushes\[0\].strength"),
+    ("joint_pd: {joint_gains: {L_Knee_Joint: {kp: 1, kv: 2}}}", "kv: unknown field"),
+    ("simulation: {duration: -1.0}", "scenario.simulation.duration"),
+    ("pushes: [{magnitude: 5, start_time: 1, duration: -0.2}]", r"pushes\[0\].duration"),
+    ("pushes: [{magnitude: .nan, start_time: 1}]", r"pushes\[0\].magnitude = nan"),
+    ("pushes: [{magnitude: 5, direction_deg: .inf, start_time: 1}]", "direction_deg"),
+    ("joint_pd: {joint_gains: {L_Knee_Joint: {kp: -100, kd: 5}}}", r"L_Knee_Joint'\].kp"),
+    ("joint_pd: {group_gains: {legs: {kp: 100, kd: -5}}}", r"'legs'\].kd"),
+    ("joint_pd: {joint_gains: {L_Kne_Joint: {kp: 1, kd: 1}}}", "L_Kne_Joint.*unknown joint"),
+    ("simulation: {contact_approximation: tamsi}", "contact_approximation"),
+    ("simulation: {time_step: abc}", "time_step = 'abc': must be a number"),
+    ("initial_pose: {joint_overrides: {L_Knee_Joint: .nan}}", "joint_overrides"),
+    ("fall_detection: {min_pelvis_height: -0.1}", "min_pelvis_height"),
+    ("visualization: {publish_period: 0}", "publish_period"),
+    ("pushes: {magnitude: 5}", "scenario.pushes: expected a list"),
+]
+
+
+@pytest.mark.parametrize("text, message", BAD)
+def test_bad_input_refused_naming_the_field(text, message):
+    with pytest.raises(ValueError, match=message):
+        load_scenario(text, joint_names=models.ACTUATED_JOINT_NAMES)
+
+
+def test_missing_file_refused():
+    with pytest.raises(ValueError, match="does not exist"):
+        load_scenario("no_such_file.yaml")
