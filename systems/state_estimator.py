@@ -1,0 +1,294 @@
+"""State estimator: CoM, measured CP, foot wrenches, CoPs, total ZMP and contact state.
+
+What the robot's IMU/encoders and foot force/torque sensors give (paper Sec. VI-A: an FTS on
+each foot), read from the simulated plant: the CoM c and its velocity c_dot from the plant state
+(CalcCenterOfMassPositionInWorld / ...TranslationalVelocityInWorld), the measured capture point
+xi = c_xy + c_dot_xy / omega with omega = sqrt(g / c_z) (eq. 1; c_z the fixed LIPM height, the
+same one the pattern generator and the MPC use), and the sole contact forces from the plant's
+`contact_results` output turned into each foot's wrench about its ankle point (the foot-link
+origin) in world-aligned axes, [torque x, y, z, force x, y, z], like an ankle FTS rotated into
+world. From the wrenches: each foot's centre of pressure (CoP) and the total ZMP, both on the
+ground plane z = `ground_height`, and the contact flags (normal force > threshold).
+
+Contact results: point pairs (SAP point contact of the sole spheres) and hydroelastic
+surfaces are both read; a foot is identified by its body index (point pairs) or by its
+collision geometry ids (hydroelastic). Deformable contacts are ignored.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+import models
+from systems.capture_point import capture_point, natural_frequency
+from systems.validation import require_finite, require_nonnegative, require_positive
+
+
+@dataclass
+class StateEstimatorParams:
+    com_height: float = 0.89  # LIPM c_z above the ground for omega = sqrt(g / c_z) [m]
+    contact_force_threshold: float = 20.0  # a foot is in contact above this normal force [N]
+    min_cop_normal_force: float = 1.0  # CoP/ZMP computed only above this normal force [N]
+    ground_height: float = 0.0  # z of the plane the CoPs and the ZMP lie on [m]
+
+    def validate(self, prefix: str = "state_estimator") -> None:
+        require_positive(f"{prefix}.com_height", self.com_height, unit="m")
+        require_nonnegative(
+            f"{prefix}.contact_force_threshold", self.contact_force_threshold, unit="N"
+        )
+        require_positive(f"{prefix}.min_cop_normal_force", self.min_cop_normal_force, unit="N")
+        require_finite(f"{prefix}.ground_height", self.ground_height)
+
+
+# ---- numpy core ---------------------------------------------------------------------------
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b for (3,) or (n, 3) arrays (np.cross costs ~15 us per call)."""
+    if a.ndim == 1 and b.ndim == 1:
+        (a0, a1, a2), (b0, b1, b2) = a.tolist(), b.tolist()
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def wrench_about_point(points, forces, point, torques=None) -> np.ndarray:
+    """[sum (p_i - a) x f_i + tau_i ; sum f_i] (6) of forces f_i applied at points p_i about a."""
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    forces = np.atleast_2d(np.asarray(forces, dtype=float))
+    if points.shape != forces.shape or points.shape[1] != 3:
+        raise ValueError(f"points {points.shape} and forces {forces.shape} must both be (n, 3)")
+    r = points - np.asarray(point, dtype=float)
+    tau = _cross(r, forces).sum(axis=0)
+    if torques is not None:
+        tau = tau + np.atleast_2d(np.asarray(torques, dtype=float)).sum(axis=0)
+    return np.concatenate([tau, forces.sum(axis=0)])
+
+
+def shift_wrench(wrench, from_point, to_point) -> np.ndarray:
+    """The same wrench taken about another point: tau_b = tau_a + (a - b) x f."""
+    w = np.asarray(wrench, dtype=float)
+    d = np.asarray(from_point, dtype=float) - np.asarray(to_point, dtype=float)
+    return np.concatenate([w[:3] + _cross(d, w[3:]), w[3:]])
+
+
+def cop_from_wrench(
+    wrench, about_point, *, plane_height: float = 0.0, min_normal_force: float = 1e-6
+):
+    """Point of the plane z = plane_height where the wrench has no horizontal moment.
+
+    With wrench (tau, f) about point a and d = a_z - plane_height:
+    p_x = a_x - (tau_y + d f_x) / f_z,  p_y = a_y + (tau_x - d f_y) / f_z.
+    Returns None when f_z <= min_normal_force (no CoP exists).
+    """
+    tau, f = np.asarray(wrench[:3], dtype=float), np.asarray(wrench[3:], dtype=float)
+    a = np.asarray(about_point, dtype=float)
+    if not f[2] > min_normal_force:
+        return None
+    d = a[2] - plane_height
+    return np.array([a[0] - (tau[1] + d * f[0]) / f[2], a[1] + (tau[0] - d * f[1]) / f[2]])
+
+
+def cop_from_point_forces(points, forces, *, plane_height: float = 0.0):
+    """Centre of pressure (2) on z = plane_height of point forces (None if no normal force).
+
+    For points on the plane it is the normal-force-weighted mean sum(f_z,i p_i) / sum(f_z,i).
+    """
+    origin = np.zeros(3)
+    return cop_from_wrench(
+        wrench_about_point(points, forces, origin), origin, plane_height=plane_height
+    )
+
+
+def total_zmp(
+    left_wrench,
+    left_point,
+    right_wrench,
+    right_point,
+    *,
+    plane_height: float = 0.0,
+    min_normal_force: float = 1e-6,
+):
+    """ZMP (2) of both feet: both wrenches moved to one point, summed, then their CoP."""
+    origin = np.array([0.0, 0.0, plane_height])
+    w = shift_wrench(left_wrench, left_point, origin) + shift_wrench(
+        right_wrench, right_point, origin
+    )
+    return cop_from_wrench(w, origin, plane_height=plane_height, min_normal_force=min_normal_force)
+
+
+# ---- reading the plant ----------------------------------------------------------------------
+class StateEstimator:
+    """Estimates from a plant state and its ContactResults (see module docstring).
+
+    `plant` is the simulated MultibodyPlant (its body indices and geometry ids are what the
+    contact results refer to); the estimator does kinematics on a private context of it.
+    `model_instance`: if given, the `state` vector is that instance's state and the CoM is that
+    instance's; otherwise the whole plant's.
+    """
+
+    def __init__(self, *, plant, params: StateEstimatorParams | None = None, model_instance=None):
+        self.params = params or StateEstimatorParams()
+        self.params.validate()
+        self.plant = plant
+        self.omega = natural_frequency(self.params.com_height)
+        self._ctx = plant.CreateDefaultContext()
+        self._instance = model_instance
+        self._instances = [model_instance] if model_instance is not None else None
+        self._feet = [
+            plant.GetBodyByName(n) for n in (models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY)
+        ]
+        self._foot_index = [int(b.index()) for b in self._feet]
+        self._foot_geoms = [set(plant.GetCollisionGeometriesForBody(b)) for b in self._feet]
+        self.state_size = (
+            plant.num_multibody_states(model_instance)
+            if model_instance is not None
+            else plant.num_multibody_states()
+        )
+
+    def set_state(self, x) -> None:
+        if self._instance is None:
+            self.plant.SetPositionsAndVelocities(self._ctx, x)
+        else:
+            self.plant.SetPositionsAndVelocities(self._ctx, self._instance, x)
+
+    def com(self) -> tuple[np.ndarray, np.ndarray]:
+        """(c, c_dot) at the state last given to `set_state`."""
+        p, ctx = self.plant, self._ctx
+        which = () if self._instances is None else (self._instances,)
+        return (
+            p.CalcCenterOfMassPositionInWorld(ctx, *which),
+            p.CalcCenterOfMassTranslationalVelocityInWorld(ctx, *which),
+        )
+
+    def ankle_points(self) -> list[np.ndarray]:
+        """World positions of the foot-link origins (the ankle points), left then right."""
+        return [self.plant.EvalBodyPoseInWorld(self._ctx, b).translation() for b in self._feet]
+
+    def foot_wrenches(self, contact_results, ankle_points) -> list[np.ndarray]:
+        """Each foot's contact wrench (6: torque, force; world axes) about its ankle point."""
+        left, right = self._foot_index
+        points, forces = ([], []), ([], [])  # per foot: contact points, forces ON the foot
+        for i in range(contact_results.num_point_pair_contacts()):
+            info = contact_results.point_pair_contact_info(i)
+            a, b = int(info.bodyA_index()), int(info.bodyB_index())
+            if b == left or b == right:  # contact_force() is on body B at the point, world
+                k, force = (0 if b == left else 1), info.contact_force()
+            elif a == left or a == right:
+                k, force = (0 if a == left else 1), -info.contact_force()
+            else:
+                continue
+            points[k].append(info.contact_point())
+            forces[k].append(force)
+        wrenches = []
+        for k in range(2):
+            if forces[k]:
+                f = np.array(forces[k])
+                tau = _cross(np.array(points[k]) - ankle_points[k], f).sum(axis=0)
+                wrenches.append(np.concatenate([tau, f.sum(axis=0)]))
+            else:
+                wrenches.append(np.zeros(6))
+        for i in range(contact_results.num_hydroelastic_contacts()):
+            info = contact_results.hydroelastic_contact_info(i)
+            surface = info.contact_surface()
+            F = info.F_Ac_W()  # on the body of geometry M, at the surface centroid, world
+            m, f = F.rotational(), F.translational()
+            for k in range(2):
+                geoms = self._foot_geoms[k]
+                sign = 1.0 if surface.id_M() in geoms else -1.0 if surface.id_N() in geoms else 0.0
+                if sign != 0.0:
+                    r = surface.centroid() - ankle_points[k]
+                    wrenches[k][:3] += sign * (m + _cross(r, f))
+                    wrenches[k][3:] += sign * f
+        return wrenches
+
+    def estimate(self, x, contact_results) -> dict[str, np.ndarray]:
+        """All outputs (keys = the LeafSystem's output port names) for state x."""
+        p = self.params
+        self.set_state(x)
+        c, cdot = self.com()
+        ankles = self.ankle_points()
+        wrenches = self.foot_wrenches(contact_results, ankles)
+        cops = []
+        for k in range(2):
+            cop = cop_from_wrench(
+                wrenches[k],
+                ankles[k],
+                plane_height=p.ground_height,
+                min_normal_force=p.min_cop_normal_force,
+            )
+            cops.append(ankles[k][:2].copy() if cop is None else cop)  # no load: under the ankle
+        zmp = total_zmp(
+            wrenches[0],
+            ankles[0],
+            wrenches[1],
+            ankles[1],
+            plane_height=p.ground_height,
+            min_normal_force=p.min_cop_normal_force,
+        )
+        if zmp is None:  # airborne: the CoM ground projection
+            zmp = c[:2].copy()
+        return {
+            "com": c,
+            "com_velocity": cdot,
+            "capture_point": capture_point(c[:2], cdot[:2], self.omega),
+            "left_foot_wrench": wrenches[0],
+            "right_foot_wrench": wrenches[1],
+            "left_cop": cops[0],
+            "right_cop": cops[1],
+            "zmp": zmp,
+            "contact": np.array([float(w[5] > p.contact_force_threshold) for w in wrenches]),
+        }
+
+
+OUTPUT_SIZES = {
+    "com": 3,
+    "com_velocity": 3,
+    "capture_point": 2,
+    "left_foot_wrench": 6,
+    "right_foot_wrench": 6,
+    "left_cop": 2,
+    "right_cop": 2,
+    "zmp": 2,
+    "contact": 2,
+}
+
+
+class StateEstimatorSystem(LeafSystem):
+    """LeafSystem adapter of `StateEstimator`: on-demand outputs, no state, no delay.
+
+    Inputs: `state` (the plant state [q; v], whole plant or `model_instance`), `contact_results`
+    (abstract ContactResults from the plant's `contact_results` output).
+    Outputs (world frame, metres): `com` (3), `com_velocity` (3), `capture_point` (2),
+    `left_foot_wrench`, `right_foot_wrench` (6 each: torque xyz [N m] then force xyz [N], about
+    the ankle point, world axes), `left_cop`, `right_cop` (2 each, ground plane; a foot under
+    `min_cop_normal_force` reports its ankle's ground projection), `zmp` (2; the CoM ground
+    projection when airborne), `contact` (2: left, right, 1.0 if normal force > threshold).
+    All outputs come from one cache entry (computed once per state and contact results).
+    """
+
+    def __init__(self, *, plant, params: StateEstimatorParams | None = None, model_instance=None):
+        LeafSystem.__init__(self)
+        self.estimator = StateEstimator(plant=plant, params=params, model_instance=model_instance)
+        self._state_port = self.DeclareVectorInputPort("state", self.estimator.state_size)
+        self._contact_port = self.DeclareAbstractInputPort(
+            "contact_results", plant.get_contact_results_output_port().Allocate()
+        )
+        self._cache = self.DeclareCacheEntry(
+            "state estimate",
+            ValueProducer(allocate=lambda: AbstractValue.Make({}), calc=self._calc_estimate),
+            {self._state_port.ticket(), self._contact_port.ticket()},
+        )
+        for name, size in OUTPUT_SIZES.items():
+            self.DeclareVectorOutputPort(name, size, self._make_calc(name), {self._cache.ticket()})
+
+    def _calc_estimate(self, context, value) -> None:
+        x = self._state_port.Eval(context)
+        value.set_value(self.estimator.estimate(x, self._contact_port.Eval(context)))
+
+    def _make_calc(self, name):
+        def calc(context, output):
+            output.SetFromVector(self._cache.Eval(context)[name])
+
+        return calc
