@@ -60,7 +60,8 @@ class SteppingParams:
     step_bound_outward: float = 0.12  # m, F_y - F_ref,1,y away from the support foot
     step_bound_inward: float = 0.05  # m, F_y - F_ref,1,y towards the support foot
     min_step_width: float = 0.15  # m, leg collision: |F_y - F0_y| >= this on the swing side
-    cp_offset_bound: list[float] = field(default_factory=lambda: [0.15, 0.15])  # m, |b| x,y
+    # m, |b| x,y; y up to 0.3: on the last step (feet together) b_nom,y is about -0.22 m
+    cp_offset_bound: list[float] = field(default_factory=lambda: [0.15, 0.3])
     ssp_time_min: float = 0.4  # s, lower bound on T_ssp^opt
     ssp_time_max: float = 0.8  # s, upper bound on T_ssp^opt
     min_time_remaining: float = 0.1  # s, T_ssp^opt >= t + this (never land in the past)

@@ -1,0 +1,167 @@
+"""Footstep planner: footholds and phase timing from a target velocity (paper Fig. 1).
+
+The walk is: an initial DSP of ``t_init`` (the robot stands, then the ZMP moves over to the
+first support foot during the last ``t_init_shift`` of it), then ``n_steps`` single-support
+phases (SSPs, numbered from 1; SSP 1 has the LEFT foot in support by default, so odd SSPs are
+left support), each followed by a DSP of ``t_dsp``; the DSP after the last SSP lasts
+``t_final`` and moves the ZMP to the middle of the feet, after which the robot stands.
+
+The swing foot of SSP k lands at the body path point d_k = v (t_ssp + t_dsp) k plus its lateral
+offset (+-foot_y); the last step lands beside the support foot. With the default v = 0 this is
+the paper's walk in place (14 steps, 0.6 s SSP + 0.3 s DSP, feet at y = +-0.1225 m).
+"""
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from systems.validation import (
+    require_choice,
+    require_finite,
+    require_in_range,
+    require_nonnegative,
+    require_positive,
+)
+
+LEFT = 1.0  # support-side code: +1 left foot, -1 right foot
+RIGHT = -1.0
+
+
+@dataclass
+class GaitParams:
+    """Gait of the footstep planner (defaults: the paper's 14 steps in place)."""
+
+    n_steps: int = 14  # number of SSPs (steps) [-]
+    t_ssp: float = 0.6  # nominal single-support time T_ssp [s]
+    t_dsp: float = 0.3  # nominal double-support time T_dsp between steps [s]
+    # initial DSP before SSP 1 [s]; 2.12 s puts "SSP 5, 70 % left" at 5.9 s as in the paper
+    t_init: float = 2.12
+    t_init_shift: float = 0.9  # last part of t_init in which the ZMP moves to the 1st support [s]
+    t_final: float = 1.0  # DSP after the last SSP, ZMP to the middle of the feet [s]
+    foot_y: float = 0.1225  # lateral ankle position of each foot, +-foot_y [m]
+    velocity_x: float = 0.0  # target walking velocity forward [m/s] (0 = in place)
+    velocity_y: float = 0.0  # target walking velocity to the left [m/s]
+    first_support: str = "left"  # support foot of SSP 1: "left" or "right"
+
+    def validate(self, prefix: str = "gait") -> None:
+        require_in_range(f"{prefix}.n_steps", self.n_steps, 1, 1000)
+        require_positive(f"{prefix}.t_ssp", self.t_ssp, unit="s")
+        require_positive(f"{prefix}.t_dsp", self.t_dsp, unit="s")
+        require_positive(f"{prefix}.t_init", self.t_init, unit="s")
+        require_in_range(
+            f"{prefix}.t_init_shift", self.t_init_shift, 0.0, self.t_init, unit="s", low_open=True
+        )
+        require_positive(f"{prefix}.t_final", self.t_final, unit="s")
+        require_in_range(f"{prefix}.foot_y", self.foot_y, 0.0, 0.5, unit="m", low_open=True)
+        require_in_range(f"{prefix}.velocity_x", self.velocity_x, -0.5, 0.5, unit="m/s")
+        require_in_range(f"{prefix}.velocity_y", self.velocity_y, -0.3, 0.3, unit="m/s")
+        require_choice(f"{prefix}.first_support", self.first_support, ["left", "right"])
+
+
+@dataclass
+class GaitSchedule:
+    """Footholds and timing per SSP (arrays indexed k - 1 for SSP k = 1..n).
+
+    support_side: +1 left / -1 right foot in support; support_pos F0 (n, 2); landing_pos F_ref
+    of the swing foot (n, 2); lift_pos where the swing foot lifts off (n, 2); t_ssp (n,);
+    t_dsp_after (n,) the DSP after each SSP (the last one is t_final).
+    """
+
+    t_init: float
+    t_init_shift: float
+    initial_left: np.ndarray
+    initial_right: np.ndarray
+    support_side: np.ndarray
+    support_pos: np.ndarray
+    landing_pos: np.ndarray
+    lift_pos: np.ndarray
+    t_ssp: np.ndarray
+    t_dsp_after: np.ndarray
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.t_ssp)
+
+    def copy(self) -> "GaitSchedule":
+        return dataclasses.replace(
+            self,
+            **{
+                f.name: np.array(getattr(self, f.name))
+                for f in dataclasses.fields(self)
+                if isinstance(getattr(self, f.name), np.ndarray)
+            },
+        )
+
+    def ssp_start_times(self) -> np.ndarray:
+        """Start time of every SSP [s] (index k - 1)."""
+        step = self.t_ssp + self.t_dsp_after
+        return self.t_init + np.concatenate(([0.0], np.cumsum(step[:-1])))
+
+    def ssp_start_time(self, k: int) -> float:
+        """Start time [s] of SSP k (1-based) on this schedule."""
+        require_in_range("ssp_index", k, 1, self.n_steps)
+        return float(self.ssp_start_times()[int(k) - 1])
+
+    def end_time(self) -> float:
+        """Time [s] at which the final DSP ends and the robot stands."""
+        return float(self.t_init + np.sum(self.t_ssp + self.t_dsp_after))
+
+    def feet_middle_final(self) -> np.ndarray:
+        """Middle of the two feet after the last step (the final ZMP and CP) [m]."""
+        return 0.5 * (self.support_pos[-1] + self.landing_pos[-1])
+
+
+def plan_footsteps(params: GaitParams) -> GaitSchedule:
+    """Footholds and nominal timing for ``params`` (see module docstring)."""
+    params.validate()
+    n = int(params.n_steps)
+    period = params.t_ssp + params.t_dsp
+    v = np.array([params.velocity_x, params.velocity_y])
+    first = LEFT if params.first_support == "left" else RIGHT
+    left = np.array([0.0, params.foot_y])
+    right = np.array([0.0, -params.foot_y])
+    feet = {LEFT: left.copy(), RIGHT: right.copy()}
+    side = np.empty(n)
+    support = np.empty((n, 2))
+    landing = np.empty((n, 2))
+    lift = np.empty((n, 2))
+    for i in range(n):
+        s = first if i % 2 == 0 else -first
+        swing = -s
+        side[i] = s
+        support[i] = feet[s]
+        lift[i] = feet[swing]
+        if i == n - 1:  # last step: beside the support foot
+            centre = feet[s] - np.array([0.0, s * params.foot_y])
+        else:
+            centre = v * period * (i + 1)
+        landing[i] = centre + np.array([0.0, swing * params.foot_y])
+        feet[swing] = landing[i].copy()
+    t_dsp_after = np.full(n, params.t_dsp)
+    t_dsp_after[-1] = params.t_final
+    sched = GaitSchedule(
+        t_init=params.t_init,
+        t_init_shift=params.t_init_shift,
+        initial_left=left,
+        initial_right=right,
+        support_side=side,
+        support_pos=support,
+        landing_pos=landing,
+        lift_pos=lift,
+        t_ssp=np.full(n, params.t_ssp),
+        t_dsp_after=t_dsp_after,
+    )
+    require_finite("gait schedule", sched.landing_pos)
+    require_nonnegative("gait schedule t_ssp", sched.t_ssp)
+    return sched
+
+
+def push_start_time(params: GaitParams, *, ssp_index: int, fraction_left: float) -> float:
+    """Instant [s] when ``fraction_left`` of the NOMINAL SSP ``ssp_index`` is left (conventions).
+
+    t = t_start(k) + (1 - p) T_ssp_nominal on the unperturbed schedule.
+    """
+    require_in_range("fraction_left", fraction_left, 0.0, 1.0)
+    sched = plan_footsteps(params)
+    return sched.ssp_start_time(ssp_index) + (1.0 - fraction_left) * params.t_ssp

@@ -1,0 +1,345 @@
+"""Walking pattern generator: reference ZMP, CP and CoM from footsteps and timing (Fig. 1).
+
+ZMP reference p_ref(t): piecewise linear; constant on the support foot during an SSP, moving
+linearly from foot to foot during a DSP (initial DSP: held at the middle of the feet, then moved
+to the first support foot during the last ``t_init_shift``; final DSP: to the middle of the
+feet, then constant). CP reference xi_ref(t): the backward recursion of eq. (2)/(3) with the
+closed form per linear segment, ending at the final ZMP (the middle of the final feet).
+CoM reference: forward integration of c_dot = omega (xi_ref - c) from the CoM reference state,
+so re-planning moves the CP reference but never makes the CoM reference jump.
+
+Online updates (at the stepping rate, ``update_period``): during SSP k, ``step_update``
+(F_des, T_ssp_des) moves the landing of SSP k's swing foot and its duration (the SSP ends when
+the updated T_ssp has elapsed; a T_ssp shorter than the time already spent ends it now) and
+``dsp_time`` sets the DSP after SSP k (latched when SSP k ends). Unconnected inputs keep the plan.
+With ``rebase_footholds`` (default) the footstep planner plans locally: a moved landing moves
+all later footholds with it, and F_ref of each SSP (``gait_phase`` Fref1, the zero of dF) is
+the planner's landing placed relative to the support foot in force.
+
+The MPC horizon (``horizon`` output, an ``MpcHorizon``): xi_ref, p_ref, the ZMP bounds per
+sample from the support-foot geometry (``SupportGeometry``), the selection matrix S_f of eq. (6)
+and the dF bounds; see ``build_horizon``.
+"""
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from systems.capture_point import (
+    integrate_com_linear_cp,
+    natural_frequency,
+)
+from systems.footstep_planner import GaitParams, GaitSchedule, plan_footsteps
+from systems.mpc_horizon import MpcHorizon, SupportGeometry, build_horizon
+from systems.validation import (
+    require_finite,
+    require_positive,
+)
+
+__all__ = [
+    "MpcHorizon",
+    "PatternGeneratorParams",
+    "PatternState",
+    "SupportGeometry",
+    "WalkingPattern",
+    "WalkingPatternGenerator",
+    "build_horizon",
+]
+
+
+@dataclass
+class PatternGeneratorParams:
+    """Timing of the pattern generator's sampled state."""
+
+    update_period: float = 0.002  # period of the phase/footstep/timing update events [s]
+    t_ssp_min: float = 0.3  # shortest T_ssp accepted from step_update (never < time spent) [s]
+    t_dsp_min: float = 0.02  # shortest T_dsp accepted from dsp_time [s]
+    # True: a moved landing shifts all later footholds with it (local footstep planning, F_ref
+    # relative to the support foot in force); False: later footholds stay where pre-planned
+    rebase_footholds: bool = True
+
+    def validate(self, prefix: str = "pattern") -> None:
+        require_positive(f"{prefix}.update_period", self.update_period, unit="s")
+        require_positive(f"{prefix}.t_ssp_min", self.t_ssp_min, unit="s")
+        require_positive(f"{prefix}.t_dsp_min", self.t_dsp_min, unit="s")
+
+
+class PatternState:
+    """Sampled state: the schedule in force, the pre-planned one, the CoM reference and a cache."""
+
+    def __init__(self, *, schedule: GaitSchedule, nominal: GaitSchedule, com, com_time: float):
+        self.schedule = schedule
+        self.nominal = nominal
+        self.com = np.asarray(com, dtype=float).copy()
+        self.com_time = float(com_time)
+        self._segments = None
+        self._starts = None
+
+    def __deepcopy__(self, memo):
+        out = PatternState(
+            schedule=self.schedule.copy(),
+            nominal=self.nominal,
+            com=self.com,
+            com_time=self.com_time,
+        )
+        out._segments = self._segments
+        out._starts = self._starts
+        return out
+
+
+class WalkingPattern:
+    """Numpy core: segments, evaluation, phase and updates of a ``PatternState``."""
+
+    def __init__(
+        self, *, gait: GaitParams, com_height: float, params: PatternGeneratorParams | None = None
+    ):
+        gait.validate()
+        self.params = params or PatternGeneratorParams()
+        self.params.validate()
+        self.gait = gait
+        self.omega = natural_frequency(com_height)
+        self.nominal = plan_footsteps(gait)
+
+    def initial_state(self) -> PatternState:
+        s = self.nominal
+        mid = 0.5 * (s.initial_left + s.initial_right)
+        return PatternState(schedule=s.copy(), nominal=s, com=mid, com_time=0.0)
+
+    # ---- ZMP segments and the CP backward recursion (eq. 2/3) ----
+    def segments(self, st: PatternState):
+        if st._segments is None:
+            st._segments = self._build_segments(st.schedule)
+            st._starts = st.schedule.ssp_start_times()
+        return st._segments
+
+    def _build_segments(self, s: GaitSchedule):
+        mid = 0.5 * (s.initial_left + s.initial_right)
+        tb, te, pb, pe = [], [], [], []
+
+        def add(t0, t1, p0, p1):
+            tb.append(t0)
+            te.append(t1)
+            pb.append(p0)
+            pe.append(p1)
+
+        add(0.0, s.t_init - s.t_init_shift, mid, mid)
+        add(s.t_init - s.t_init_shift, s.t_init, mid, s.support_pos[0])
+        t = s.t_init
+        n = s.n_steps
+        for i in range(n):
+            add(t, t + s.t_ssp[i], s.support_pos[i], s.support_pos[i])
+            t += s.t_ssp[i]
+            nxt = s.support_pos[i + 1] if i < n - 1 else 0.5 * (s.support_pos[i] + s.landing_pos[i])
+            add(t, t + s.t_dsp_after[i], s.support_pos[i], nxt)
+            t += s.t_dsp_after[i]
+        tb, te, pb, pe = (np.array(a, dtype=float) for a in (tb, te, pb, pe))
+        dur = te - tb
+        slope = np.where(dur[:, None] > 0.0, (pe - pb) / np.maximum(dur, 1e-12)[:, None], 0.0)
+        xi_end = np.empty_like(pe)
+        xi = pe[-1].copy()  # after the final DSP the ZMP stays: xi ends at the final ZMP
+        w = self.omega
+        for j in range(len(tb) - 1, -1, -1):
+            xi_end[j] = xi
+            off = slope[j] / w
+            xi = pb[j] + off + (xi - pe[j] - off) * np.exp(-w * dur[j])
+        return tb, te, pb, pe, slope, xi_end
+
+    def evaluate(self, st: PatternState, times):
+        """(p_ref, xi_ref) at ``times`` (array, s): rows (x, y)."""
+        tb, te, pb, pe, slope, xi_end = self.segments(st)
+        t = np.atleast_1d(np.asarray(times, dtype=float))
+        j = np.clip(np.searchsorted(te, t, side="right"), 0, len(te) - 1)
+        tt = np.clip(t, tb[j], te[j])[:, None]
+        p = pb[j] + slope[j] * (tt - tb[j][:, None])
+        off = slope[j] / self.omega
+        xi = p + off + (xi_end[j] - pe[j] - off) * np.exp(self.omega * (tt - te[j][:, None]))
+        return p, xi
+
+    # ---- phase clock ----
+    def phase_of(self, st: PatternState, t: float):
+        """``phase`` of the schedule in force in ``st`` (cached start times)."""
+        self.segments(st)
+        return self.phase(st.schedule, t, starts=st._starts)
+
+    @staticmethod
+    def phase(s: GaitSchedule, t: float, starts=None):
+        """(is_ssp, q, t_in_phase): q = 0-based index of the current SSP, or of the SSP the
+        current DSP follows (-1 in the initial DSP)."""
+        starts = s.ssp_start_times() if starts is None else starts
+        q = int(np.searchsorted(starts, t, side="right")) - 1
+        if q < 0:
+            return False, -1, t
+        end = starts[q] + s.t_ssp[q]
+        if t < end:
+            return True, q, t - starts[q]
+        return False, q, t - end
+
+    # ---- sampled update (phase, footsteps, timing, CoM reference) ----
+    def update(self, st: PatternState, t: float, step_update=None, dsp_time=None) -> PatternState:
+        new = copy.deepcopy(st)
+        _, xi = self.evaluate(st, [st.com_time, t])
+        new.com = integrate_com_linear_cp(st.com, xi[0], xi[1], self.omega, t - st.com_time)
+        new.com_time = t
+        is_ssp, q, t_in = self.phase_of(st, t)
+        if not is_ssp:
+            return new
+        s = new.schedule
+        changed = False
+        if step_update is not None:
+            u = np.asarray(step_update, dtype=float)
+            require_finite("step_update", u)
+            if np.max(np.abs(s.landing_pos[q] - u[:2])) > 1e-7:  # ignore solver noise
+                s.landing_pos[q] = u[:2]
+                if self.params.rebase_footholds:  # later footholds keep their placement
+                    shift = u[:2] - st.nominal.landing_pos[q]
+                    s.landing_pos[q + 1 :] = st.nominal.landing_pos[q + 1 :] + shift
+                s.support_pos[q + 1 :] = s.landing_pos[q:-1]
+                s.lift_pos[q + 2 :] = s.landing_pos[q:-2]
+                changed = True
+            t_ssp = max(float(u[2]), self.params.t_ssp_min, t_in)
+            if abs(t_ssp - s.t_ssp[q]) > 1e-7:
+                s.t_ssp[q] = t_ssp
+                changed = True
+        if dsp_time is not None and q < s.n_steps - 1:
+            d = float(np.asarray(dsp_time, dtype=float).ravel()[0])
+            require_finite("dsp_time", d)
+            d = max(d, self.params.t_dsp_min)
+            if abs(d - s.t_dsp_after[q]) > 1e-7:
+                s.t_dsp_after[q] = d
+                changed = True
+        if changed:
+            new._segments = None
+        return new
+
+    def reference_landing(self, st: PatternState, q: int) -> np.ndarray:
+        """F_ref of SSP q (0-based): the planner's landing, re-based on the support foot in force
+        when ``rebase_footholds`` (the footstep planner plans locally), else the pre-planned one."""
+        nom = st.nominal
+        if not self.params.rebase_footholds:
+            return nom.landing_pos[q].copy()
+        return nom.landing_pos[q] + st.schedule.support_pos[q] - nom.support_pos[q]
+
+    def com_at(self, st: PatternState, t: float):
+        _, xi = self.evaluate(st, [st.com_time, t])
+        return integrate_com_linear_cp(st.com, xi[0], xi[1], self.omega, t - st.com_time)
+
+    # ---- contract outputs ----
+    def gait_phase(self, st: PatternState, t: float) -> np.ndarray:
+        s = st.schedule
+        is_ssp, q, t_in = self.phase_of(st, t)
+        k_next = q if is_ssp else min(q + 1, s.n_steps - 1)
+        return np.array(
+            [
+                1.0 if is_ssp else 0.0,
+                float(q + 1),
+                t_in,
+                s.t_ssp[k_next],
+                *s.support_pos[k_next],
+                *self.reference_landing(st, k_next),
+            ]
+        )
+
+    def feet(self, st: PatternState, t: float):
+        """(left, right): where each foot is now, a swinging foot reports its target."""
+        s = st.schedule
+        _, q, _ = self.phase_of(st, t)
+        if q < 0:
+            return s.initial_left.copy(), s.initial_right.copy()
+        sup = s.support_pos[q]
+        land = s.landing_pos[q]
+        return (sup, land) if s.support_side[q] > 0 else (land, sup)
+
+    def support_polygon(self, st: PatternState, t: float, geom: "SupportGeometry") -> np.ndarray:
+        """Box (x_min, x_max, y_min, y_max) of the physical support region now (no margins)."""
+        s = st.schedule
+        is_ssp, q, _ = self.phase_of(st, t)
+        if is_ssp:
+            feet = [s.support_pos[q]]
+        else:
+            feet = list(self.feet(st, t))
+        lo_off, hi_off = geom.foot_box(np.zeros(2), margins=False)
+        lo = np.min(feet, axis=0) + lo_off
+        hi = np.max(feet, axis=0) + hi_off
+        return np.array([lo[0], hi[0], lo[1], hi[1]])
+
+    def horizon(self, st: PatternState, t0: float, geom: "SupportGeometry", n: int, ts: float):
+        """MPC horizon at t0 (see ``build_horizon``)."""
+        return build_horizon(self, st, t0, geom, n, ts)
+
+
+class WalkingPatternGenerator(LeafSystem):
+    """LeafSystem adapter. Inputs ``step_update`` (3), ``dsp_time`` (1); outputs per the contract
+    (``gait_phase`` (8), ``cp_reference``, ``zmp_reference``, ``com_reference``,
+    ``com_velocity_reference``, ``support_polygon`` (4), ``foot_positions`` (4)) and
+    ``horizon`` (abstract ``MpcHorizon`` for the CP-MPC)."""
+
+    def __init__(
+        self,
+        *,
+        gait: GaitParams,
+        com_height: float,
+        geometry: "SupportGeometry",
+        horizon_samples: int,
+        sample_time: float,
+        params: PatternGeneratorParams | None = None,
+    ):
+        LeafSystem.__init__(self)
+        self.core = WalkingPattern(gait=gait, com_height=com_height, params=params)
+        geometry.validate()
+        self.geometry = geometry
+        self._n = int(horizon_samples)
+        self._ts = float(sample_time)
+        self._step_in = self.DeclareVectorInputPort("step_update", 3)
+        self._dsp_in = self.DeclareVectorInputPort("dsp_time", 1)
+        self._state = self.DeclareAbstractState(AbstractValue.Make(self.core.initial_state()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            self.core.params.update_period, 0.0, self._do_update
+        )
+        deps = {self.time_ticket(), self.all_state_ticket()}
+        for name, size, fn in [
+            ("gait_phase", 8, lambda st, t: self.core.gait_phase(st, t)),
+            ("cp_reference", 2, lambda st, t: self.core.evaluate(st, [t])[1][0]),
+            ("zmp_reference", 2, lambda st, t: self.core.evaluate(st, [t])[0][0]),
+            ("com_reference", 2, lambda st, t: self.core.com_at(st, t)),
+            ("com_velocity_reference", 2, self._com_velocity),
+            ("support_polygon", 4, lambda st, t: self.core.support_polygon(st, t, geometry)),
+            ("foot_positions", 4, lambda st, t: np.concatenate(self.core.feet(st, t))),
+        ]:
+            self.DeclareVectorOutputPort(
+                name, BasicVector(size), self._make_calc(fn), prerequisites_of_calc=deps
+            )
+        self.DeclareAbstractOutputPort(
+            "horizon",
+            lambda: AbstractValue.Make(object()),
+            self._calc_horizon,
+            prerequisites_of_calc=deps,
+        )
+
+    def _com_velocity(self, st, t):
+        return self.core.omega * (self.core.evaluate(st, [t])[1][0] - self.core.com_at(st, t))
+
+    def _make_calc(self, fn):
+        def calc(context, output):
+            st = context.get_abstract_state(self._state).get_value()
+            output.SetFromVector(fn(st, context.get_time()))
+
+        return calc
+
+    def _calc_horizon(self, context, output):
+        st = context.get_abstract_state(self._state).get_value()
+        output.set_value(
+            self.core.horizon(st, context.get_time(), self.geometry, self._n, self._ts)
+        )
+
+    def _do_update(self, context, state):
+        st = context.get_abstract_state(self._state).get_value()
+        step = self._step_in.Eval(context) if self._step_in.HasValue(context) else None
+        dsp = self._dsp_in.Eval(context) if self._dsp_in.HasValue(context) else None
+        new = self.core.update(st, context.get_time(), step, dsp)
+        state.get_mutable_abstract_state(self._state).set_value(new)
+
+    def pattern_state(self, context) -> PatternState:
+        return context.get_abstract_state(self._state).get_value()

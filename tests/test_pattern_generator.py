@@ -1,0 +1,130 @@
+"""Walking pattern generator: eq. (2) consistency, re-planning continuity, horizon, S_f."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from systems.footstep_planner import GaitParams
+from systems.pattern_generator import SupportGeometry, WalkingPattern, WalkingPatternGenerator
+
+ZC = 0.89
+
+
+@pytest.fixture
+def core():
+    return WalkingPattern(gait=GaitParams(), com_height=ZC)
+
+
+def test_cp_reference_satisfies_eq2_and_ends_at_final_feet(core):
+    st = core.initial_state()
+    t = np.arange(1e-3, core.nominal.end_time() + 3.0, 1e-3)
+    p, xi = core.evaluate(st, t)
+    h = 1e-5
+    _, xi_p = core.evaluate(st, t + h)
+    _, xi_m = core.evaluate(st, t - h)
+    dxi = (xi_p - xi_m) / (2 * h)
+    np.testing.assert_allclose(dxi, core.omega * (xi - p), atol=1e-5)
+    final = core.nominal.feet_middle_final()
+    np.testing.assert_allclose(xi[-1], final, atol=1e-4)
+    np.testing.assert_allclose(p[-1], final, atol=1e-12)
+    # the ZMP reference sits on the support foot in every SSP
+    for k in range(1, 15):
+        t_mid = core.nominal.ssp_start_time(k) + 0.3
+        np.testing.assert_allclose(
+            core.evaluate(st, [t_mid])[0][0], core.nominal.support_pos[k - 1], atol=1e-12
+        )
+
+
+def test_replanning_keeps_com_reference_continuous(core):
+    st = core.initial_state()
+    t = 0.0
+    while t < 5.9:  # walk the sampled state to SSP 5, 30 % elapsed
+        t = round(t + 0.002, 6)
+        st = core.update(st, t)
+    before_cp = core.evaluate(st, [t])[1][0]
+    before_com = core.com_at(st, t)
+    new = core.update(st, t, step_update=[-0.15, -0.15, 0.45], dsp_time=[0.15])
+    s = new.schedule
+    np.testing.assert_allclose(s.landing_pos[4], [-0.15, -0.15])
+    np.testing.assert_allclose(s.support_pos[5], [-0.15, -0.15])
+    assert s.t_ssp[4] == pytest.approx(0.45) and s.t_dsp_after[4] == pytest.approx(0.15)
+    # local footstep planning: the later footholds move with the landing (same step width)
+    shift = np.array([-0.15, -0.15]) - core.nominal.landing_pos[4]
+    np.testing.assert_allclose(s.landing_pos[5:], core.nominal.landing_pos[5:] + shift)
+    np.testing.assert_allclose(core.reference_landing(new, 5), s.landing_pos[5])
+    assert core.gait_phase(new, t)[6:8] == pytest.approx(core.nominal.landing_pos[4])
+    after_cp = core.evaluate(new, [t])[1][0]
+    assert np.linalg.norm(after_cp - before_cp) > 0.01  # the CP reference re-planned
+    np.testing.assert_allclose(core.com_at(new, t), before_com, atol=1e-12)
+    # and it stays continuous (no jump) over the next samples
+    nxt = core.update(new, t + 0.002)
+    assert np.linalg.norm(nxt.com - before_com) < 0.002
+    # a T_ssp below the time already spent (0.36 s > t_ssp_min) ends the SSP now
+    t_late = core.nominal.ssp_start_time(5) + 0.36
+    assert core.phase(new.schedule, t_late)[0]
+    ended = core.update(new, t_late, step_update=[-0.15, -0.15, 0.0])
+    is_ssp, q, _ = core.phase(ended.schedule, t_late)
+    assert not is_ssp and q == 4
+
+
+def test_horizon_selection_matrix_and_bounds(core):
+    st = core.initial_state()
+    geom = SupportGeometry()
+    t0 = 5.9  # SSP 5 (left support), 0.42 s left
+    hz = core.horizon(st, t0, geom, 75, 0.02)
+    times = t0 + 0.02 * np.arange(75)
+    end5 = core.nominal.ssp_start_time(5) + 0.6
+    in_ssp5 = times < end5 - 1e-9
+    for sel in (hz.s_lower, hz.s_upper):
+        assert np.all(sel[in_ssp5] == 0.0)
+        # in SSP 6 the support foot is landing 1 (the right foot of SSP 5): S_f = e_1
+        start6 = core.nominal.ssp_start_time(6)
+        in_ssp6 = (times >= start6) & (times < start6 + 0.6)
+        assert np.all(sel[in_ssp6, 0, :] == 1.0) and np.all(sel[in_ssp6, 1:, :] == 0.0)
+    # in the DSP in between: both feet's box; the landing right foot spans the lower y bound
+    # (and, feet side by side, the lower x bound), the left support foot the upper ones
+    dsp = (times >= end5) & (times < start6)
+    assert np.all(hz.s_lower[dsp, 0, :] == 1.0) and np.all(hz.s_upper[dsp, 0, :] == 0.0)
+    np.testing.assert_allclose(hz.zmp_lb[dsp, 1], -0.1225 - 0.05)
+    np.testing.assert_allclose(hz.zmp_ub[dsp, 1], 0.1225 + 0.05)
+    # ZMP bounds in SSP 5: the left sole with margins
+    lo, hi = geom.foot_box(core.nominal.support_pos[4])
+    np.testing.assert_allclose(hz.zmp_lb[in_ssp5], np.tile(lo, (in_ssp5.sum(), 1)))
+    np.testing.assert_allclose(hz.zmp_ub[in_ssp5], np.tile(hi, (in_ssp5.sum(), 1)))
+    assert np.all(hz.p_ref >= hz.zmp_lb - 1e-9) and np.all(hz.p_ref <= hz.zmp_ub + 1e-9)
+    # dF_1 (right foot swings): outward is -y; dF_3 lands after the horizon: pinned to 0
+    np.testing.assert_allclose(hz.df_lb[0], [-0.2, -0.12])
+    np.testing.assert_allclose(hz.df_ub[0], [0.2, 0.05])
+    np.testing.assert_allclose(hz.df_lb[2], 0.0)
+    np.testing.assert_allclose(hz.df_ub[2], 0.0)
+    assert hz.t_ssp_end == pytest.approx(end5)
+    # in the frozen window dF_1 is pinned to the landing in force
+    late = core.horizon(st, end5 - 0.05, geom, 75, 0.02)
+    np.testing.assert_allclose(late.df_lb[0], late.df_ub[0])
+
+
+def test_leaf_system_phase_clock_and_outputs():
+    gen = WalkingPatternGenerator(
+        gait=GaitParams(),
+        com_height=ZC,
+        geometry=SupportGeometry(),
+        horizon_samples=75,
+        sample_time=0.02,
+    )
+    sim = Simulator(gen)
+    ctx = sim.get_mutable_context()
+    gen.GetInputPort("step_update").FixValue(ctx, [0.0, -0.1225, 0.5])
+    gen.GetInputPort("dsp_time").FixValue(ctx, [0.2])
+    sim.AdvanceTo(2.5)  # SSP 1 began at 2.12 s: shortened to 0.5 s, DSP 0.2 s
+    phase = gen.GetOutputPort("gait_phase").Eval(ctx)
+    assert phase[0] == 1.0 and phase[1] == 1.0 and phase[3] == pytest.approx(0.5)
+    sim.AdvanceTo(2.12 + 0.55)
+    phase = gen.GetOutputPort("gait_phase").Eval(ctx)
+    assert phase[0] == 0.0 and phase[1] == 1.0
+    assert phase[2] == pytest.approx(0.05, abs=0.0021)
+    poly = gen.GetOutputPort("support_polygon").Eval(ctx)
+    np.testing.assert_allclose(poly, [-0.12, 0.18, -0.1225 - 0.065, 0.1225 + 0.065])
+    sim.AdvanceTo(2.12 + 0.71)  # the 0.2 s DSP is over: SSP 2 (right support)
+    phase = gen.GetOutputPort("gait_phase").Eval(ctx)
+    assert phase[0] == 1.0 and phase[1] == 2.0
+    np.testing.assert_allclose(phase[4:6], [0.0, -0.1225])
