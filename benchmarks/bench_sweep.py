@@ -1,0 +1,114 @@
+"""Disturbance-polygon sweep throughput: trials per minute with 2 workers against 1, and the
+wall time that branching from the pre-push snapshot saves (LIPM backend).
+
+1. Throughput: the same small LIPM sweep (proposed, SSP 5 at 70 % left, 4 directions,
+   coarse bisection: 16 trials) run on a process pool of 1 and of 2 workers (fresh CSVs),
+   trials/min; the wall time includes each worker's own walk to the push (prepare_case).
+2. Branching: one (method, case) prepared once (walk to the push), then the same trials
+   branched from the snapshot and simulated in full from t = 0; the wall time of a sweep of
+   N trials per case is t_prepare + N t_branch against N t_full.
+
+On a 2-core machine shared with other jobs the 2-worker figure is bounded by the free cores.
+
+Run: .venv/bin/python benchmarks/bench_sweep.py [--synthetic]   (--synthetic: runner only,
+a 0.2 s sleep per trial, to see the scaling without the simulator)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from diagrams.disturbance_polygon import SweepCase
+from diagrams.sweep_backends import LipmBackend, SyntheticBackend
+from diagrams.sweep_runner import SweepSpec, run_sweep
+
+CASE = SweepCase(name="p70", fraction_left=0.7)
+
+
+def throughput(backend, spec, workers: int, tmp: Path) -> float:
+    out = run_sweep(
+        backend,
+        spec,
+        csv_path=tmp / f"w{workers}.csv",
+        executor="process",
+        workers=workers,
+        progress=False,
+    )
+    rate = 60.0 * out.trials_run / out.wall_time
+    print(
+        f"  {workers} worker(s): {out.trials_run} trials in {out.wall_time:6.1f} s "
+        f"= {rate:6.1f} trials/min"
+    )
+    return rate
+
+
+def branching(backend: LipmBackend, impulses, direction=270.0) -> None:
+    t0 = time.perf_counter()
+    snap = backend.prepare_case("proposed", CASE)
+    t_prep = time.perf_counter() - t0
+    t_branch, t_full = [], []
+    for impulse in impulses:
+        t0 = time.perf_counter()
+        b = backend.run_trial_from(snap, direction, impulse)
+        t_branch.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        f = backend.run_full_trial("proposed", CASE, direction, impulse)
+        t_full.append(time.perf_counter() - t0)
+        print(
+            f"  {impulse:5.1f} N s at {direction:.0f} deg: survived branched {b.survived}, "
+            f"full {f.survived}; {t_branch[-1]:5.2f} s branched vs {t_full[-1]:5.2f} s full"
+        )
+    mb, mf = sum(t_branch) / len(t_branch), sum(t_full) / len(t_full)
+    print(
+        f"  prepare (walk to t = {snap.push_start:.2f} s): {t_prep:.2f} s; mean trial "
+        f"{mb:.2f} s branched vs {mf:.2f} s full"
+    )
+    for n in (10, 40, 120):
+        saved = 1.0 - (t_prep + n * mb) / (n * mf)
+        print(
+            f"  {n:4d} trials per case: {t_prep + n * mb:7.1f} s branched vs {n * mf:7.1f} s "
+            f"full, {100 * saved:.0f} % saved"
+        )
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--synthetic", action="store_true", help="runner only (sleeping backend)")
+    args = p.parse_args()
+    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.1f}")
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        if args.synthetic:
+            backend = SyntheticBackend(delay=0.2)
+            spec = SweepSpec(
+                methods=("proposed",),
+                cases=(CASE,),
+                directions_deg=(0.0, 90.0, 180.0, 270.0),
+                tolerance=10.0,
+                impulse_high=125.0,
+            )
+        else:
+            backend = LipmBackend()
+            spec = SweepSpec(
+                methods=("proposed",),
+                cases=(CASE,),
+                directions_deg=(0.0, 90.0, 180.0, 270.0),
+                impulse_low=5.0,
+                impulse_high=125.0,
+                tolerance=40.0,
+            )
+        print("throughput (process pool):")
+        r1 = throughput(backend, spec, 1, tmp)
+        r2 = throughput(backend, spec, 2, tmp)
+        print(f"  speed-up 2 workers / 1: {r2 / r1:.2f}x")
+    if not args.synthetic:
+        print("branching (LIPM, proposed, SSP 5 at 70 % left):")
+        branching(LipmBackend(), impulses=(30.0, 90.0))
+
+
+if __name__ == "__main__":
+    main()

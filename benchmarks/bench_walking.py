@@ -1,0 +1,95 @@
+"""Benchmark: closed-loop walking, simulated seconds per wall second, beside the plant alone.
+
+    python benchmarks/bench_walking.py [--steps 14] [--plant-seconds 5] [--profile]
+
+1. The plant alone: TOCABI standing under the 2 kHz joint PD (SAP, 0.5 ms), nothing else.
+2. The whole closed loop of the paper's Fig. 1 (diagrams/walking.py) walking in place
+   (default 14 steps of 0.9 s, no push, no recording).
+Both run in this process, one after the other, so they see the same machine load. With
+--profile the closed loop runs under cProfile and the time per module is printed (where the
+time goes, when real time is out of reach).
+"""
+
+import argparse
+import collections
+import cProfile
+import pstats
+import time
+
+from diagrams.scenario import Scenario
+from diagrams.tocabi_station import build_standing_simulation, simulate_standing
+from diagrams.walking import build_walking_simulation, simulate_walking
+from diagrams.walking_scenario import WalkingScenario
+
+
+def plant_alone(seconds: float) -> float:
+    scenario = Scenario(name="bench_plant")
+    scenario.simulation.duration = seconds
+    scenario.visualization.enabled = False
+    sim = build_standing_simulation(scenario=scenario)
+    start = time.perf_counter()
+    outcome, _ = simulate_standing(sim)
+    return outcome.end_time / (time.perf_counter() - start)
+
+
+def closed_loop(steps: int, profile: bool):
+    scenario = WalkingScenario(name="bench_walking")
+    scenario.gait.n_steps = steps
+    scenario.visualization.enabled = False
+    sim = build_walking_simulation(scenario=scenario)
+    profiler = cProfile.Profile() if profile else None
+    start = time.perf_counter()
+    if profiler:
+        profiler.enable()
+    outcome, _, _ = simulate_walking(sim)
+    if profiler:
+        profiler.disable()
+    wall = time.perf_counter() - start
+    return outcome, wall, profiler
+
+
+def print_profile(profiler, top: int = 12) -> None:
+    """Own time per source file (C++ time inside pydrake calls is counted where it is called
+    from, the Simulator's own stepping under 'AdvanceTo')."""
+    stats = pstats.Stats(profiler)
+    per_file = collections.Counter()
+    for (path, _, func), (_, _, tottime, _, _) in stats.stats.items():
+        key = func if path == "~" else path.split("/site-packages/")[-1].split("/work/main/")[-1]
+        per_file[key] += tottime
+    total = sum(per_file.values())
+    print(f"profile: {total:.1f} s own time")
+    for key, value in per_file.most_common(top):
+        print(f"  {100 * value / total:5.1f} %  {value:7.2f} s  {key}")
+    # cumulative time of each block's entry points (its numpy and pydrake calls included)
+    blocks = collections.Counter()
+    for (path, _, func), (_, _, _, cumtime, _) in stats.stats.items():
+        if "/systems/" in path and (func.startswith("_calc") or func.startswith("_update")):
+            blocks[f"{path.split('/systems/')[-1]}:{func}"] += cumtime
+    print("cumulative time per block entry point (calc / update callbacks):")
+    for key, value in blocks.most_common(top):
+        print(f"  {100 * value / total:5.1f} %  {value:7.2f} s  {key}")
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=14, help="steps of the walk in place")
+    parser.add_argument("--plant-seconds", type=float, default=5.0, help="plant-alone run [s]")
+    parser.add_argument("--profile", action="store_true", help="cProfile the closed loop")
+    args = parser.parse_args(argv)
+
+    plant_rate = plant_alone(args.plant_seconds)
+    print(f"plant alone (standing, PD + gravity compensation): {plant_rate:.2f} sim s / wall s")
+    outcome, wall, profiler = closed_loop(args.steps, args.profile)
+    rate = outcome.end_time / wall
+    print(
+        f"closed loop, {args.steps}-step walk in place: {outcome.end_time:.2f} s simulated in "
+        f"{wall:.1f} s wall = {rate:.3f} sim s / wall s ({outcome})"
+        + (" [under cProfile]" if profiler else "")
+    )
+    if profiler:
+        print_profile(profiler)
+    return {"plant_alone": plant_rate, "closed_loop": rate}
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,327 @@
+"""Disturbance polygons (paper Sec. VI-B, Fig. 3(b) and 4(b)): the maths.
+
+A disturbance polygon (DP) is drawn from the largest impulse [N s] that the robot survives
+for each push direction theta (paper convention, 90 deg = push from back to front, +x:
+F_x = F sin(theta), F_y = -F cos(theta)). Its vertices are r_i (sin theta_i, -cos theta_i)
+with r_i the largest survived impulse at theta_i; its area [(N s)^2] is the shoelace area.
+
+This module holds what does not depend on how trials are run:
+
+- :class:`SweepCase`: one push timing (SSP k, fraction p of the nominal SSP left, optional
+  nominal DSP time for Fig. 4(b)).
+- :class:`BisectionSearch`: a replayable state machine that finds the largest survived
+  impulse at one direction by bisection to a tolerance (1 N s in the paper), starting from a
+  low, survivable impulse and an upper bound; the edge cases (not even the lowest survived,
+  the highest survived) end the search with an explicit status.
+- :func:`bisect_threshold`: the same, driven by a survival function (for direct use).
+- :func:`polygon_vertices`, :func:`polygon_area`: vertices and shoelace area.
+- :func:`plot_disturbance_polygons`: polar plot in the paper's style (one panel per case,
+  the methods overlaid), written to PNG.
+- :class:`SweepSpec` (methods x cases x directions, bracket, tolerance) and
+  :class:`SweepOutcome` (the searches of a sweep: polygons, areas, CSV of vertices, plot).
+
+Execution (process pool, Dask, CSV with resume, progress bar) is in
+:mod:`diagrams.sweep_runner`; the simulator backends are in :mod:`diagrams.sweep_backends`.
+"""
+
+import csv
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from systems.validation import require_finite, require_in_range, require_positive
+
+# Push directions of the paper: every 30 deg.
+PAPER_DIRECTIONS_DEG = tuple(float(d) for d in range(0, 360, 30))
+PUSH_DURATION = 0.2  # [s] the paper's push duration: F = impulse / 0.2
+
+# Status of a finished bisection.
+STATUS_BRACKETED = "bracketed"  # threshold found within tolerance
+STATUS_BELOW_LOWEST = "below_lowest"  # not even the lowest impulse survived: vertex 0
+STATUS_AT_UPPER_BOUND = "at_upper_bound"  # the upper bound survived: vertex = bound (a floor)
+
+
+@dataclass(frozen=True)
+class SweepCase:
+    """One push timing of the sweep: Push(ssp_index, fraction_left) in the walk in place."""
+
+    name: str = "p70"  # label in CSV and plots
+    fraction_left: float = 0.7  # p: fraction of the nominal SSP left at push start [-]
+    ssp_index: int = 5  # k: SSP of the push (5 = left support, the paper's case) [-]
+    t_dsp: float | None = None  # nominal DSP time for this case [s]; None = the scenario's
+
+    def validate(self, prefix: str = "case") -> None:
+        if not self.name or "," in self.name:
+            raise ValueError(f"{prefix}.name = {self.name!r}: non-empty, without commas")
+        require_in_range(f"{prefix}.fraction_left", self.fraction_left, 0.0, 1.0)
+        if int(self.ssp_index) != self.ssp_index or self.ssp_index < 1:
+            raise ValueError(f"{prefix}.ssp_index = {self.ssp_index!r}: integer >= 1")
+        if self.t_dsp is not None:
+            require_positive(f"{prefix}.t_dsp", self.t_dsp, unit="s")
+
+
+# The paper's three cases of Fig. 3(b): 70 %, 50 % and 30 % of the SSP left, SSP 5.
+PAPER_CASES = (
+    SweepCase(name="p70", fraction_left=0.7),
+    SweepCase(name="p50", fraction_left=0.5),
+    SweepCase(name="p30", fraction_left=0.3),
+)
+
+
+def push_force_components(direction_deg: float, magnitude: float) -> tuple[float, float]:
+    """(F_x, F_y) [N] of a push of ``magnitude`` at ``direction_deg`` (paper convention)."""
+    th = math.radians(direction_deg)
+    return magnitude * math.sin(th), -magnitude * math.cos(th)
+
+
+def impulse_key(impulse: float) -> float:
+    """Key under which a trial's impulse is stored and looked up (CSV round trip)."""
+    return round(float(impulse), 9)
+
+
+class BisectionSearch:
+    """Largest survived impulse at one direction, found by bisection (a state machine).
+
+    Call :meth:`next_query` for the impulse to try (None when done) and :meth:`record` with
+    its outcome. The sequence of queries depends only on the outcomes, so a search can be
+    replayed from stored results (resume) and several searches can run side by side.
+
+    Order: ``low`` first (must survive; if not, status ``below_lowest`` and the result is 0),
+    then ``high`` (if it survives, status ``at_upper_bound`` and the result is ``high``, a
+    lower bound on the true threshold), then midpoints until hi - lo <= ``tolerance``; the
+    result is lo, the largest impulse that survived (the threshold lies in [lo, hi)).
+    Survival is assumed monotone in the impulse.
+    """
+
+    def __init__(self, *, low: float, high: float, tolerance: float = 1.0):
+        require_finite("bisection.low", low)
+        require_positive("bisection.low", low, unit="N s")
+        require_finite("bisection.high", high)
+        if not high > low:
+            raise ValueError(f"bisection.high = {high:g}: must be > low = {low:g} N s")
+        require_positive("bisection.tolerance", tolerance, unit="N s")
+        self.low = float(low)
+        self.high = float(high)
+        self.tolerance = float(tolerance)
+        self._lo: float | None = None  # largest survived so far
+        self._hi: float | None = None  # smallest failed so far
+        self.status: str | None = None
+        self.history: list[tuple[float, bool]] = []
+
+    @staticmethod
+    def max_trials_for(low: float, high: float, tolerance: float) -> int:
+        """Upper bound on the number of trials of one search."""
+        span = (high - low) / tolerance
+        return 2 + (math.ceil(math.log2(span)) if span > 1.0 else 0)
+
+    @property
+    def max_trials(self) -> int:
+        return self.max_trials_for(self.low, self.high, self.tolerance)
+
+    @property
+    def done(self) -> bool:
+        return self.status is not None
+
+    @property
+    def result(self) -> float:
+        """Largest survived impulse [N s] (0 if not even ``low`` survived)."""
+        if not self.done:
+            raise RuntimeError("bisection not finished")
+        return 0.0 if self.status == STATUS_BELOW_LOWEST else float(self._lo)
+
+    @property
+    def bracket(self) -> tuple[float | None, float | None]:
+        """(largest survived, smallest failed) so far."""
+        return self._lo, self._hi
+
+    def next_query(self) -> float | None:
+        """Impulse [N s] to try next, or None when the search is finished."""
+        if self.done:
+            return None
+        if self._lo is None:
+            return self.low
+        if self._hi is None:
+            return self.high
+        return 0.5 * (self._lo + self._hi)
+
+    def record(self, impulse: float, survived: bool) -> None:
+        """Record the outcome of the trial at the impulse :meth:`next_query` returned."""
+        expected = self.next_query()
+        if expected is None or impulse_key(impulse) != impulse_key(expected):
+            raise ValueError(f"bisection: got a result for {impulse!r}, expected {expected!r}")
+        self.history.append((float(expected), bool(survived)))
+        if self._lo is None:  # the low end
+            if not survived:
+                self.status = STATUS_BELOW_LOWEST
+                self._hi = float(expected)
+                return
+            self._lo = float(expected)
+            return
+        if self._hi is None:  # the high end
+            if survived:
+                self.status = STATUS_AT_UPPER_BOUND
+                self._lo = float(expected)
+                return
+            self._hi = float(expected)
+        elif survived:
+            self._lo = float(expected)
+        else:
+            self._hi = float(expected)
+        if self._hi - self._lo <= self.tolerance:
+            self.status = STATUS_BRACKETED
+
+
+def bisect_threshold(
+    survives: Callable[[float], bool], *, low: float, high: float, tolerance: float = 1.0
+) -> BisectionSearch:
+    """Run a :class:`BisectionSearch` on ``survives(impulse) -> bool``; return it (finished)."""
+    search = BisectionSearch(low=low, high=high, tolerance=tolerance)
+    while (impulse := search.next_query()) is not None:
+        search.record(impulse, bool(survives(impulse)))
+    return search
+
+
+def polygon_vertices(directions_deg: Sequence[float], radii: Sequence[float]) -> np.ndarray:
+    """Vertices (n, 2) [N s] in world (x, y), sorted by direction: r (sin th, -cos th)."""
+    th = np.radians(np.asarray(directions_deg, dtype=float))
+    r = np.asarray(radii, dtype=float)
+    if th.shape != r.shape or th.ndim != 1:
+        raise ValueError("polygon: directions and radii must be 1-D of the same length")
+    if not (np.all(np.isfinite(th)) and np.all(np.isfinite(r))) or np.any(r < 0):
+        raise ValueError("polygon: directions must be finite and radii finite and >= 0")
+    order = np.argsort(np.mod(th, 2.0 * math.pi), kind="stable")
+    th, r = th[order], r[order]
+    return np.column_stack([r * np.sin(th), -r * np.cos(th)])
+
+
+def polygon_area(directions_deg: Sequence[float], radii: Sequence[float]) -> float:
+    """Shoelace area [(N s)^2] of the polygon with vertex r_i at direction theta_i."""
+    v = polygon_vertices(directions_deg, radii)
+    if len(v) < 3:
+        return 0.0
+    x, y = v[:, 0], v[:, 1]
+    return float(0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def plot_disturbance_polygons(
+    polygons: Mapping[str, Mapping[str, tuple[Sequence[float], Sequence[float]]]],
+    path,
+    *,
+    title: str = "Disturbance polygons (max survived impulse, N s)",
+) -> None:
+    """Polar plot in the paper's style: one panel per case, the methods overlaid.
+
+    ``polygons[case][method] = (directions_deg, max_impulses)``. The angle is the push
+    direction of the paper (90 deg = +x, up in the panel; 0 deg = -y, to the right), so the
+    panel is the robot seen from above, facing up.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cases = list(polygons)
+    if not cases:
+        raise ValueError("plot: no polygons to draw")
+    fig, axes = plt.subplots(
+        1, len(cases), subplot_kw={"projection": "polar"}, figsize=(4.6 * len(cases), 4.8)
+    )
+    axes = np.atleast_1d(axes)
+    for ax, case in zip(axes, cases, strict=True):
+        for method, (dirs, radii) in polygons[case].items():
+            dirs = np.asarray(dirs, dtype=float)
+            radii = np.asarray(radii, dtype=float)
+            order = np.argsort(np.mod(dirs, 360.0))
+            th = np.radians(np.append(dirs[order], dirs[order][0]))
+            rr = np.append(radii[order], radii[order][0])
+            area = polygon_area(dirs, radii)
+            ax.plot(th, rr, marker="o", ms=3, lw=1.5, label=f"{method}: area {area:.0f}")
+        ax.set_thetagrids(range(0, 360, 30))
+        ax.set_rlabel_position(75.0)
+        ax.set_title(case, pad=18)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), fontsize=8)
+    fig.suptitle(f"{title}; areas in (N s)^2")
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.94))
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What to sweep: methods x cases x directions, each a bisection on the impulse."""
+
+    methods: tuple[str, ...] = ("proposed",)
+    cases: tuple[SweepCase, ...] = (SweepCase(),)
+    directions_deg: tuple[float, ...] = PAPER_DIRECTIONS_DEG
+    impulse_low: float = 5.0  # [N s] low end, expected to be survived
+    impulse_high: float = 150.0  # [N s] upper bound of the bracket
+    tolerance: float = 1.0  # [N s] bisection ends when hi - lo <= this (paper: 1 N s)
+
+    def validate(self, prefix: str = "sweep") -> None:
+        if not self.methods or not self.cases or not self.directions_deg:
+            raise ValueError(f"{prefix}: methods, cases and directions_deg must be non-empty")
+        for i, case in enumerate(self.cases):
+            case.validate(f"{prefix}.cases[{i}]")
+        if len({c.name for c in self.cases}) != len(self.cases):
+            raise ValueError(f"{prefix}.cases: names must be unique")
+        BisectionSearch(low=self.impulse_low, high=self.impulse_high, tolerance=self.tolerance)
+
+    def search_keys(self):
+        return [
+            (m, c, float(d)) for m in self.methods for c in self.cases for d in self.directions_deg
+        ]
+
+
+@dataclass
+class SweepOutcome:
+    """Searches of a sweep (finished or not) and counts."""
+
+    spec: SweepSpec
+    searches: dict
+    trials_run: int = 0
+    trials_replayed: int = 0
+    wall_time: float = 0.0
+
+    @property
+    def complete(self) -> bool:
+        return all(s.done for s in self.searches.values())
+
+    def polygons(self) -> dict:
+        """{case name: {method: (directions, max impulses)}} of the finished searches."""
+        out: dict = {}
+        for case in self.spec.cases:
+            for method in self.spec.methods:
+                dirs, radii = [], []
+                for d in self.spec.directions_deg:
+                    s = self.searches[(method, case, float(d))]
+                    if s.done:
+                        dirs.append(float(d))
+                        radii.append(s.result)
+                if len(dirs) == len(self.spec.directions_deg):
+                    out.setdefault(case.name, {})[method] = (dirs, radii)
+        return out
+
+    def areas(self) -> dict:
+        """{(method, case name): DP area [(N s)^2]} of the complete polygons."""
+        return {
+            (m, c): polygon_area(d, r)
+            for c, per in self.polygons().items()
+            for m, (d, r) in per.items()
+        }
+
+    def write_polygons_csv(self, path) -> None:
+        """One row per (method, case, direction): max impulse, status; and the DP area."""
+        areas = self.areas()
+        with Path(path).open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["method", "case", "direction_deg", "max_impulse_Ns", "status", "area"])
+            for (method, case, d), s in self.searches.items():
+                area = areas.get((method, case.name), math.nan)
+                res = s.result if s.done else math.nan
+                w.writerow([method, case.name, d, res, s.status or "unfinished", area])
+
+    def plot(self, path) -> None:
+        plot_disturbance_polygons(self.polygons(), path)

@@ -1,0 +1,375 @@
+"""Disturbance-polygon sweeps: trials in parallel, results in a CSV, resume after a stop.
+
+A sweep is one :class:`~diagrams.disturbance_polygon.BisectionSearch` per (method, case,
+direction). Each search is sequential (the next impulse depends on the last outcome); the
+searches run side by side, one trial in flight per search, on
+
+- ``executor="process"`` (default): a ``concurrent.futures.ProcessPoolExecutor`` of
+  ``workers`` processes;
+- ``executor="dask"``: a ``dask.distributed.Client`` on ``dask_address`` (a running
+  scheduler), or on a ``LocalCluster`` of ``workers`` workers when no address is given;
+- ``executor="serial"``: in this process (tests, debugging).
+
+Every finished trial is appended to the CSV at once (and flushed). On start the CSV is read
+and its rows are replayed into the searches, so an interrupted sweep resumes where it stopped
+and runs only the missing trials. A tqdm bar shows trials done, the upper bound on the total
+(it shrinks as searches end early) and the ETA.
+
+Trials come from a *simulator backend* (:class:`SimulatorBackend`): ``prepare_case(method,
+case) -> snapshot`` simulates the walk up to the push once, ``run_trial_from(snapshot,
+direction_deg, impulse) -> TrialResult`` branches one trial from it. Backends are picklable
+(they carry a scenario, not Drake objects); each worker process keeps one instance per
+``cache_key()`` and so prepares each case once.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import csv
+import sys
+import time
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from diagrams.disturbance_polygon import (
+    BisectionSearch,
+    SweepCase,
+    SweepOutcome,
+    SweepSpec,
+    impulse_key,
+)
+from systems.validation import require_choice, require_positive
+
+EXECUTORS = ("process", "dask", "serial")
+BASE_FIELDS = (
+    "backend",
+    "method",
+    "case",
+    "ssp_index",
+    "fraction_left",
+    "t_dsp",
+    "direction_deg",
+    "impulse_Ns",
+    "force_N",
+    "survived",
+    "wall_s",
+)
+
+
+@dataclass
+class TrialResult:
+    """Outcome of one trial: survived (no fall until the walk ends) and a signal summary."""
+
+    survived: bool
+    summary: dict = field(default_factory=dict)
+
+
+class SimulatorBackend(ABC):
+    """Where trials come from. Subclasses must be picklable and deterministic."""
+
+    name: str = "backend"  # written to the CSV's ``backend`` column
+    summary_fields: tuple[str, ...] = ()  # summary keys written as CSV columns
+    push_duration: float = 0.2  # [s] push length; force = impulse / push_duration
+
+    def __init__(self):
+        self._snapshots: dict = {}
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_snapshots"] = {}  # snapshots hold Drake objects: rebuilt in each worker
+        return state
+
+    @abstractmethod
+    def cache_key(self) -> str:
+        """Identifies the configuration (two backends with equal keys give equal results)."""
+
+    @abstractmethod
+    def prepare_case(self, method: str, case: SweepCase):
+        """Simulate the walk of (method, case) up to the push; return a snapshot."""
+
+    @abstractmethod
+    def run_trial_from(self, snapshot, direction_deg: float, impulse: float) -> TrialResult:
+        """One trial branched from ``snapshot``: push of ``impulse`` [N s] at the direction."""
+
+    def run_full_trial(self, method: str, case: SweepCase, direction_deg, impulse) -> TrialResult:
+        """The same trial simulated from t = 0 (no branching). Default: branch from a fresh
+        snapshot."""
+        return self.run_trial_from(self.prepare_case(method, case), direction_deg, impulse)
+
+    def check_method(self, method: str) -> None:
+        """Raise (NotImplementedError, ValueError) if this backend cannot run ``method``."""
+        return None
+
+    def snapshot(self, method: str, case: SweepCase):
+        """``prepare_case`` once per (method, case) in this process."""
+        key = (method, case)
+        if key not in self._snapshots:
+            self._snapshots[key] = self.prepare_case(method, case)
+        return self._snapshots[key]
+
+    def run_trial(self, method: str, case: SweepCase, direction_deg, impulse) -> TrialResult:
+        """One trial, branched from the cached snapshot of (method, case)."""
+        return self.run_trial_from(self.snapshot(method, case), direction_deg, impulse)
+
+
+_WORKER_BACKENDS: dict[str, SimulatorBackend] = {}
+
+
+def _trial_task(backend: SimulatorBackend, method, case, direction_deg, impulse):
+    """Runs in a worker: the worker's cached backend instance runs the trial."""
+    local = _WORKER_BACKENDS.setdefault(backend.cache_key(), backend)
+    t0 = time.perf_counter()
+    result = local.run_trial(method, case, direction_deg, impulse)
+    return result, time.perf_counter() - t0
+
+
+def _case_columns(case: SweepCase) -> dict:
+    t_dsp = "" if case.t_dsp is None else repr(float(case.t_dsp))
+    return {
+        "case": case.name,
+        "ssp_index": str(int(case.ssp_index)),
+        "fraction_left": repr(float(case.fraction_left)),
+        "t_dsp": t_dsp,
+    }
+
+
+def _row_key(backend_name, method, case_cols: dict, direction, impulse) -> tuple:
+    t_dsp = case_cols["t_dsp"]
+    return (
+        backend_name,
+        method,
+        case_cols["case"],
+        int(case_cols["ssp_index"]),
+        round(float(case_cols["fraction_left"]), 9),
+        None if t_dsp in ("", None) else round(float(t_dsp), 9),
+        impulse_key(direction),
+        impulse_key(impulse),
+    )
+
+
+def read_results(csv_path) -> dict[tuple, bool]:
+    """Stored outcomes of a CSV: key (backend, method, case..., direction, impulse) -> survived."""
+    path = Path(csv_path)
+    known: dict[tuple, bool] = {}
+    if not path.is_file() or path.stat().st_size == 0:
+        return known
+    with path.open(newline="") as f:
+        for row in csv.DictReader(f):
+            if None in row.values() or row["survived"] not in ("0", "1"):
+                continue  # a row cut short by a kill: the trial is run again
+            try:
+                key = _row_key(
+                    row["backend"],
+                    row["method"],
+                    row,
+                    float(row["direction_deg"]),
+                    float(row["impulse_Ns"]),
+                )
+                known[key] = row["survived"] == "1"
+            except (KeyError, TypeError, ValueError):
+                continue  # a row cut short by a kill: the trial is run again
+    return known
+
+
+class _CsvSink:
+    """Appends one row per trial and flushes; keeps an existing file's header."""
+
+    def __init__(self, path, fields):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        exists = self.path.is_file() and self.path.stat().st_size > 0
+        if exists:
+            with self.path.open(newline="") as f:
+                fields = next(csv.reader(f), None) or list(fields)
+            with self.path.open("rb") as f:  # a row cut short by a kill: end it
+                f.seek(-1, 2)
+                needs_newline = f.read(1) not in (b"\n", b"\r")
+        self._file = self.path.open("a", newline="")
+        if exists and needs_newline:
+            self._file.write("\n")
+        self._writer = csv.DictWriter(self._file, fieldnames=list(fields), extrasaction="ignore")
+        if not exists:
+            self._writer.writeheader()
+            self._file.flush()
+
+    def write(self, row: dict) -> None:
+        self._writer.writerow(row)
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def _make_executor(executor, workers, dask_address, dask_processes):
+    """(submit(fn, *args), wait_first(pending) -> done set, close())."""
+    if executor == "process":
+        pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers)
+
+        def wait_first(pending):
+            done, _ = concurrent.futures.wait(
+                pending, return_when=concurrent.futures.FIRST_COMPLETED
+            )
+            return done
+
+        def close(cancel):
+            pool.shutdown(wait=True, cancel_futures=cancel)
+
+        return pool.submit, wait_first, close
+    from dask.distributed import Client, LocalCluster
+    from dask.distributed import wait as dask_wait
+
+    cluster = None
+    if dask_address:
+        client = Client(dask_address)
+    else:
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=dask_processes,
+            dashboard_address=None,
+        )
+        client = Client(cluster)
+
+    def submit(fn, *args):
+        return client.submit(fn, *args, pure=False)
+
+    def wait_first(pending):
+        return dask_wait(list(pending), return_when="FIRST_COMPLETED").done
+
+    def close(cancel):  # closing the client cancels what is still pending
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+    return submit, wait_first, close
+
+
+def run_sweep(
+    backend: SimulatorBackend,
+    spec: SweepSpec,
+    *,
+    csv_path,
+    executor: str = "process",
+    workers: int = 2,
+    dask_address: str | None = None,
+    dask_processes: bool = True,
+    max_trials: int | None = None,
+    progress: bool = True,
+) -> SweepOutcome:
+    """Run (or resume) a sweep; every trial is appended to ``csv_path`` as it ends.
+
+    ``max_trials`` stops submitting after that many new trials (the sweep is then incomplete
+    and a later call resumes it). An exception in a trial stops the sweep after the rows of
+    the finished trials are written, and is raised.
+    """
+    spec.validate()
+    require_choice("executor", executor, EXECUTORS)
+    require_positive("workers", workers)
+    for method in spec.methods:  # fail here, not in a worker
+        backend.check_method(method)
+    from tqdm import tqdm
+
+    t_start = time.perf_counter()
+    searches = {
+        key: BisectionSearch(low=spec.impulse_low, high=spec.impulse_high, tolerance=spec.tolerance)
+        for key in spec.search_keys()
+    }
+    known = read_results(csv_path)
+    outcome = SweepOutcome(spec=spec, searches=searches)
+
+    def key_of(search_key, impulse):
+        method, case, d = search_key
+        return _row_key(backend.name, method, _case_columns(case), d, impulse)
+
+    for skey, s in searches.items():  # replay stored outcomes
+        while (q := s.next_query()) is not None and key_of(skey, q) in known:
+            s.record(q, known[key_of(skey, q)])
+            outcome.trials_replayed += 1
+
+    def remaining_bound():
+        return sum(s.max_trials - len(s.history) for s in searches.values() if not s.done)
+
+    fields = list(BASE_FIELDS) + [f for f in backend.summary_fields if f not in BASE_FIELDS]
+    sink = _CsvSink(csv_path, fields)
+    bar = tqdm(
+        total=remaining_bound(),
+        desc="DP trials",
+        unit="trial",
+        disable=not progress,
+        mininterval=0.1 if sys.stderr.isatty() else 10.0,  # a log file gets a line per 10 s
+    )
+    submitted = 0
+
+    def can_submit():
+        return max_trials is None or submitted < max_trials
+
+    def record(skey, impulse, result: TrialResult, wall: float):
+        method, case, d = skey
+        force = impulse / backend.push_duration
+        row = {"backend": backend.name, "method": method, **_case_columns(case)}
+        row.update(
+            direction_deg=repr(float(d)),
+            impulse_Ns=repr(float(impulse)),
+            force_N=f"{force:.6g}",
+            survived=int(bool(result.survived)),
+            wall_s=f"{wall:.4g}",
+        )
+        row.update({k: result.summary.get(k, "") for k in backend.summary_fields})
+        sink.write(row)
+        searches[skey].record(impulse, bool(result.survived))
+        outcome.trials_run += 1
+        bar.update(1)
+        bar.total = bar.n + remaining_bound()
+        bar.refresh()
+
+    failed = True
+    try:
+        if executor == "serial":
+            active = [k for k, s in searches.items() if not s.done]
+            while active and can_submit():
+                for skey in active:
+                    q = searches[skey].next_query()
+                    if q is None or not can_submit():
+                        continue
+                    submitted += 1
+                    method, case, d = skey
+                    t0 = time.perf_counter()
+                    result = backend.run_trial(method, case, d, q)
+                    record(skey, q, result, time.perf_counter() - t0)
+                active = [k for k in active if not searches[k].done]
+            failed = False
+            return outcome
+        submit, wait_first, close = _make_executor(
+            executor, int(workers), dask_address, dask_processes
+        )
+        try:
+            pending = {}
+
+            def submit_next(skey):
+                nonlocal submitted
+                q = searches[skey].next_query()
+                if q is None or not can_submit():
+                    return
+                method, case, d = skey
+                fut = submit(_trial_task, backend, method, case, d, q)
+                pending[fut] = (skey, q)
+                submitted += 1
+
+            for skey, s in searches.items():
+                if not s.done:
+                    submit_next(skey)
+            while pending:
+                for fut in wait_first(set(pending)):
+                    skey, q = pending.pop(fut)
+                    result, wall = fut.result()
+                    record(skey, q, result, wall)
+                    submit_next(skey)
+            failed = False
+        finally:
+            close(cancel=failed)
+        return outcome
+    finally:
+        bar.close()
+        sink.close()
+        outcome.wall_time = time.perf_counter() - t_start

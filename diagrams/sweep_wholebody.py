@@ -1,0 +1,201 @@
+"""Whole-body backend of the disturbance-polygon sweep (interface: diagrams.sweep_runner).
+
+Branching as in :class:`diagrams.sweep_backends.LipmBackend`, on the closed loop of
+``diagrams.walking`` (issue 4): ``prepare_case`` builds the walking diagram with a zero
+placeholder push, starts it standing (as ``simulate_walking`` does) and simulates to the push
+start with the fall detector watching; the root context is cloned there. ``run_trial_from``
+REUSES that diagram (a second diagram cannot take the snapshot: the plant's sampled contact
+results carry GeometryIds of its own SceneGraph): it swaps the trial's push into the
+station's ``pelvis_push`` (:func:`set_pushes`), restores the snapshot
+(``SetTimeStateAndParametersFrom``), marks every cache entry out of date, suppresses the
+initialization events (they already ran) and simulates to ``scenario.end_time()`` (end of
+the walk + ``stand_after_walk``) with ``simulate_until_fall``. Survived = the fall detector
+(pelvis height, tilt, non-finite state, solver error) never fired.
+
+One difference from a run from t = 0: the whole-body IK keeps its Newton warm start and its
+velocity history in the Python object, not in the context. The first trial after
+``prepare_case`` continues exactly; a later trial (time goes back to the snapshot) gets
+v = 0 from the IK for one tick and a warm start from the previous trial (same converged q):
+outcomes agree, signals differ by about a millimetre (test_sweep_runner checks both).
+
+Methods map to the same switches as on the LIPM (``apply_method``): the WalkingScenario has
+the same ``mpc``, ``stepping``, ``dsp_scaler`` and ``gait`` sub-configs.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from diagrams.disturbance_polygon import SweepCase
+from diagrams.sweep_backends import apply_case, apply_method
+from diagrams.sweep_runner import SimulatorBackend, TrialResult
+from systems.push import Push
+
+
+def set_pushes(push_system, pushes) -> None:
+    """Replace the pushes of a ``PushForce`` / ``PelvisPush`` between trials.
+
+    Uses ``set_pushes`` when systems/push.py provides it; until then it writes the same
+    validated list that the constructor keeps. Callers restore the context afterwards (which
+    invalidates every cached force)."""
+    if hasattr(push_system, "set_pushes"):
+        push_system.set_pushes(pushes)
+        return
+    from systems.push import _checked_pushes
+
+    push_system._pushes = _checked_pushes(pushes)
+
+
+@dataclass
+class WholeBodySnapshot:
+    """The whole-body walk of one (method, case) at the push start, in this process."""
+
+    scenario: object  # WalkingScenario with method, case and a zero placeholder push
+    case: SweepCase
+    push_start: float  # [s]
+    context: object  # Drake root context (clone) at push_start, or None if fallen before
+    fell_before_push: bool
+    sim: object = None  # WalkingSimulation the trials reuse (its pelvis push is replaced)
+    simulator: object = None  # Simulator of ``sim``
+
+
+class WholeBodyBackend(SimulatorBackend):
+    """Trials on the whole-body walking diagram (diagrams.walking)."""
+
+    name = "wholebody"
+    summary_fields = ("push_start", "fall_time", "fall_reason", "max_cp_error", "min_dsp_time")
+
+    def __init__(self, *, scenario=None, scenario_path: str | None = None, push_duration=0.2):
+        super().__init__()
+        from diagrams.walking_scenario import WalkingScenario, load_walking_scenario
+
+        if scenario is not None and scenario_path is not None:
+            raise ValueError("WholeBodyBackend: give scenario or scenario_path, not both")
+        if scenario_path is not None:
+            scenario = load_walking_scenario(str(scenario_path))
+        self.scenario = copy.deepcopy(scenario) if scenario is not None else WalkingScenario()
+        self.scenario.pushes = []
+        self.scenario.visualization.enabled = False  # no Meshcat in sweep workers
+        self.scenario.simulation.realtime_rate = 0.0
+        if not push_duration > 0:
+            raise ValueError(f"push_duration = {push_duration!r}: must be > 0 s")
+        self.push_duration = float(push_duration)
+
+    def cache_key(self) -> str:
+        text = repr(dataclasses.asdict(self.scenario)) + repr(self.push_duration)
+        return "wholebody:" + hashlib.sha1(text.encode()).hexdigest()
+
+    def check_method(self, method: str) -> None:
+        apply_method(self.scenario, method)
+
+    def _push(self, case: SweepCase, direction_deg: float, impulse: float) -> Push:
+        return Push(
+            magnitude=float(impulse) / self.push_duration,
+            direction_deg=float(direction_deg),
+            duration=self.push_duration,
+            ssp_index=int(case.ssp_index),
+            fraction_left=float(case.fraction_left),
+        )
+
+    def _scenario_for(self, method: str, case: SweepCase):
+        return apply_case(apply_method(self.scenario, method), case)
+
+    @staticmethod
+    def _build(scenario):
+        from pydrake.systems.analysis import Simulator
+
+        from diagrams.walking import build_walking_simulation
+
+        sim = build_walking_simulation(scenario=scenario)
+        return sim, Simulator(sim.diagram)
+
+    @staticmethod
+    def _start_standing(sim, simulator) -> None:
+        plant = sim.station.plant
+        plant_ctx = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+        plant.SetPositions(plant_ctx, sim.initial_positions)
+        plant.SetVelocities(plant_ctx, np.zeros(plant.num_velocities()))
+        simulator.Initialize()
+
+    def prepare_case(self, method: str, case: SweepCase) -> WholeBodySnapshot:
+        from systems.fall_detector import simulate_until_fall
+
+        scenario = self._scenario_for(method, case)
+        # A zero push keeps the pelvis-push port connected (the station leaves it
+        # unconnected without pushes); each trial swaps in its own push.
+        scenario.pushes = [self._push(case, 0.0, 0.0)]
+        t_push = scenario.resolved_pushes()[0].start_time
+        sim, simulator = self._build(scenario)
+        self._start_standing(sim, simulator)
+        outcome = simulate_until_fall(
+            simulator, fall_detector=sim.station.fall_detector, duration=t_push
+        )
+        return WholeBodySnapshot(
+            scenario=scenario,
+            case=case,
+            push_start=float(t_push),
+            context=None if outcome.fell else simulator.get_context().Clone(),
+            fell_before_push=outcome.fell,
+            sim=sim,
+            simulator=simulator,
+        )
+
+    def _result(self, sim, root, outcome, t_push) -> TrialResult:
+        summary = {
+            "push_start": t_push,
+            "fall_time": outcome.end_time if outcome.fell else math.nan,
+            "fall_reason": outcome.reason,
+            "max_cp_error": math.nan,
+            "min_dsp_time": math.nan,
+        }
+        log = sim.log(root)
+        after = log["time"] >= t_push - 1e-9
+        if np.any(after):
+            err = log["capture_point"][after] - log["cp_reference"][after]
+            summary["max_cp_error"] = float(np.max(np.hypot(err[:, 0], err[:, 1])))
+            summary["min_dsp_time"] = float(np.min(log["dsp_time"][after]))
+        return TrialResult(survived=not outcome.fell, summary=summary)
+
+    def run_trial_from(self, snapshot: WholeBodySnapshot, direction_deg, impulse) -> TrialResult:
+        from pydrake.systems.analysis import InitializeParams
+
+        from systems.fall_detector import simulate_until_fall
+
+        if snapshot.fell_before_push:
+            summary = dict.fromkeys(self.summary_fields, math.nan)
+            summary.update(push_start=snapshot.push_start, fall_time=snapshot.push_start)
+            summary["fall_reason"] = "fell before the push"
+            return TrialResult(survived=False, summary=summary)
+        scenario = copy.deepcopy(snapshot.scenario)
+        scenario.pushes = [self._push(snapshot.case, direction_deg, impulse)]
+        sim, simulator = snapshot.sim, snapshot.simulator
+        pelvis_push = sim.station.diagram.GetSubsystemByName("pelvis_push")
+        set_pushes(pelvis_push, scenario.resolved_pushes())
+        root = simulator.get_mutable_context()
+        root.SetTimeStateAndParametersFrom(snapshot.context)
+        root.SetAllCacheEntriesOutOfDate()  # the push changed outside the context
+        simulator.Initialize(InitializeParams(suppress_initialization_events=True))
+        outcome = simulate_until_fall(
+            simulator, fall_detector=sim.station.fall_detector, duration=scenario.end_time()
+        )
+        return self._result(sim, root, outcome, snapshot.push_start)
+
+    def run_full_trial(self, method: str, case: SweepCase, direction_deg, impulse) -> TrialResult:
+        """The same trial from the standing start with the push in the diagram."""
+        from systems.fall_detector import simulate_until_fall
+
+        scenario = self._scenario_for(method, case)
+        scenario.pushes = [self._push(case, direction_deg, impulse)]
+        t_push = scenario.resolved_pushes()[0].start_time
+        sim, simulator = self._build(scenario)
+        self._start_standing(sim, simulator)
+        outcome = simulate_until_fall(
+            simulator, fall_detector=sim.station.fall_detector, duration=scenario.end_time()
+        )
+        return self._result(sim, simulator.get_context(), outcome, t_push)

@@ -1,0 +1,330 @@
+"""Whole-body walking: the paper's Fig. 1 closed around the 33-DOF TOCABI station (wiring only).
+
+    state estimator --CP--> CP-MPC (50 Hz) --P_0, dF_1, xi_T--> stepping controller (500 Hz)
+    stepping --step_update--> pattern generator, swing feet, DSP scaler --dsp_time--> pattern
+    pattern --gait_phase, horizon, foot_positions--> MPC, stepping, swing feet, ZMP controller
+    MPC P_0 --> ZMP controller (foot admittance de_L, de_R) and desired-CoM integrator (c_des)
+    c_des, swing-foot poses + de_L/de_R, upright pelvis --> whole-body IK --q_des, v_des-->
+    station (joint PD + gravity compensation at 2 kHz in the plant, pelvis push, fall check)
+
+Named subsystems: station, state_estimator, pattern_generator, cp_mpc, stepping, dsp_scaler,
+swing_foot, zmp_controller, com_trajectory, whole_body_ik, velocity_feedforward; every
+logged signal has a sink named ``log_<signal>`` (see ``LOGGED``). The gravity compensation
+gets the ZMP controller's weight split (alpha, 1 - alpha) as its support shares, so that in
+SSP the swing leg carries no weight in the feed-forward.
+
+The run starts standing: the plant's initial configuration is the IK solution of the
+initial targets (CoM at the middle of the feet at the LIPM height, soles flat at
+y = +-gait.foot_y), so the first IK output equals the initial state.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.geometry import Rgba
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import (
+    AffineSystem,
+    ConstantVectorSource,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+)
+
+import models
+from diagrams.tocabi_station import TocabiStation, make_tocabi_station
+from diagrams.walking_scenario import WalkingScenario
+from systems.com_trajectory import ComTrajectory
+from systems.cp_mpc import CpMpcController
+from systems.dsp_scaler import DspScaler
+from systems.fall_detector import SimulationOutcome, simulate_until_fall
+from systems.meshcat_recording import MarkerRecorder, start_recording
+from systems.pattern_generator import WalkingPatternGenerator
+from systems.state_estimator import StateEstimatorSystem
+from systems.step_adjustment import SteppingController
+from systems.swing_foot import SwingFootTrajectory
+from systems.velocity_feedforward import VelocityFeedforward
+from systems.whole_body_ik import WholeBodyIk, WholeBodyIkSystem, ik_for_standing
+from systems.zmp_controller import ZmpController
+
+# (subsystem name, output port) of every logged signal; the log key is the port name, except
+# for the station's "state" (key "plant_state").
+LOGGED = {
+    "pattern_generator": (
+        "gait_phase",
+        "cp_reference",
+        "zmp_reference",
+        "com_reference",
+        "support_polygon",
+        "foot_positions",
+    ),
+    "cp_mpc": ("desired_zmp", "footstep_displacement", "cp_end_of_ssp", "mpc_status"),
+    "stepping": ("step_update", "optimal_step", "stepping_status"),
+    "dsp_scaler": ("dsp_time", "dsp_scale"),
+    "state_estimator": (
+        "com",
+        "com_velocity",
+        "capture_point",
+        "zmp",
+        "left_cop",
+        "right_cop",
+        "contact",
+        "left_foot_wrench",
+        "right_foot_wrench",
+    ),
+    "com_trajectory": ("com_desired", "cp_desired"),
+    "swing_foot": ("left_foot_pose", "right_foot_pose"),
+    "zmp_controller": ("left_foot_offset", "right_foot_offset", "desired_foot_loads"),
+    "whole_body_ik": ("ik_status",),
+    "station": ("push_force", "pelvis_position", "tilt", "state"),
+}
+# log keys that differ from the port name
+RENAMED = {("station", "state"): "plant_state"}
+
+
+def log_key(system_name: str, port: str) -> str:
+    return RENAMED.get((system_name, port), port)
+
+
+def walking_ready_com_height() -> float:
+    """CoM height [m] above the soles of the model standing in the walking-ready pose."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    instance = models.add_tocabi(plant)
+    plant.Finalize()
+    ctx = plant.CreateDefaultContext()
+    models.standing_initial_state(plant, ctx, instance)
+    return float(plant.CalcCenterOfMassPositionInWorld(ctx)[2])
+
+
+def resolved_blocks(scenario: WalkingScenario) -> WalkingScenario:
+    """A copy of ``scenario`` with the one LIPM height written into every block that uses it."""
+    s = copy.deepcopy(scenario)
+    zc = s.lipm_height if s.lipm_height is not None else walking_ready_com_height()
+    s.lipm_height = zc
+    s.state_estimator.com_height = zc
+    s.com_trajectory.com_height = zc
+    s.com_trajectory.control_period = s.simulation.time_step
+    s.zmp_controller.control_period = s.simulation.time_step
+    s.whole_body_ik.velocity_from_finite_difference = s.velocity_feedforward != "none"
+    s.swing_foot.initial_left_xy = [0.0, s.gait.foot_y]
+    s.swing_foot.initial_right_xy = [0.0, -s.gait.foot_y]
+    return s
+
+
+@dataclass
+class WalkingSimulation:
+    """What :func:`build_walking_simulation` returns."""
+
+    diagram: Diagram
+    station: TocabiStation
+    scenario: WalkingScenario  # resolved (lipm_height filled in)
+    initial_positions: np.ndarray  # plant q of the standing start (IK solution)
+    meshcat: object = None
+    systems: dict = field(default_factory=dict)  # name -> subsystem
+
+    def log(self, root_context) -> dict[str, np.ndarray]:
+        """Every logged signal: key -> (samples, size) array; 'time' -> (samples,)."""
+        out = {}
+        for sysname, ports in LOGGED.items():
+            for port in ports:
+                key = log_key(sysname, port)
+                data = self.diagram.GetSubsystemByName(f"log_{key}").FindLog(root_context)
+                out[key] = data.data().T.copy()
+                out["time"] = data.sample_times().copy()
+        return out
+
+
+def _add_markers(builder, meshcat, period, sub) -> None:
+    markers = builder.AddNamedSystem(
+        "markers", MarkerRecorder(meshcat=meshcat, publish_period=period)
+    )
+    est, mpc, gen, step = (
+        sub[n] for n in ("state_estimator", "cp_mpc", "pattern_generator", "stepping")
+    )
+    station = sub["station"]
+    c = builder.Connect
+    c(
+        est.GetOutputPort("com"),
+        markers.add_point("com", size=3, on_ground=True, rgba=Rgba(0.9, 0.1, 0.1, 1)),
+    )
+    c(
+        est.GetOutputPort("capture_point"),
+        markers.add_point("measured_cp", rgba=Rgba(0.1, 0.3, 0.9, 1), radius=0.025),
+    )
+    c(
+        mpc.GetOutputPort("desired_zmp"),
+        markers.add_point("desired_zmp", rgba=Rgba(0.1, 0.8, 0.2, 1), radius=0.02),
+    )
+    c(
+        est.GetOutputPort("zmp"),
+        markers.add_point("measured_zmp", rgba=Rgba(0.9, 0.8, 0.1, 1), radius=0.02),
+    )
+    planned = builder.AddNamedSystem("planned_step_select", MatrixGain(np.eye(8)[6:8]))
+    c(gen.GetOutputPort("gait_phase"), planned.get_input_port())
+    c(
+        planned.get_output_port(),
+        markers.add_point("planned_step", rgba=Rgba(0.6, 0.6, 0.6, 1), radius=0.04),
+    )
+    adjusted = builder.AddNamedSystem("adjusted_step_select", MatrixGain(np.eye(3)[0:2]))
+    c(step.GetOutputPort("step_update"), adjusted.get_input_port())
+    c(
+        adjusted.get_output_port(),
+        markers.add_point("adjusted_step", rgba=Rgba(0.8, 0.2, 0.8, 1), radius=0.04),
+    )
+    arrow = builder.AddNamedSystem("push_arrow_mux", Multiplexer([3, 3]))
+    c(station.GetOutputPort("pelvis_position"), arrow.get_input_port(0))
+    c(station.GetOutputPort("push_force"), arrow.get_input_port(1))
+    c(arrow.get_output_port(), markers.add_arrow("push"))
+
+
+def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> WalkingSimulation:
+    """The closed loop of Fig. 1 for ``scenario`` (validated here), with loggers and, when
+    ``meshcat`` is given and ``visualization.markers`` is on, the markers."""
+    scenario.validate(joint_names=models.ACTUATED_JOINT_NAMES)
+    s = resolved_blocks(scenario)
+    zc = s.lipm_height
+    b = DiagramBuilder()
+    station = make_tocabi_station(scenario=s.station_scenario(), meshcat=meshcat)
+    st = b.AddNamedSystem("station", station.diagram)
+    sub = {"station": st}
+
+    def add(name, system):
+        sub[name] = b.AddNamedSystem(name, system)
+        return sub[name]
+
+    est = add(
+        "state_estimator", StateEstimatorSystem(plant=station.plant, params=s.state_estimator)
+    )
+    gen = add(
+        "pattern_generator",
+        WalkingPatternGenerator(
+            gait=s.gait,
+            com_height=zc,
+            geometry=s.geometry,
+            horizon_samples=s.mpc.horizon_samples,
+            sample_time=s.mpc.sample_time,
+            params=s.pattern,
+        ),
+    )
+    mpc = add(
+        "cp_mpc",
+        CpMpcController(params=s.mpc, com_height=zc, max_footsteps=s.geometry.max_footsteps),
+    )
+    step = add(
+        "stepping",
+        SteppingController(params=s.stepping, omega=gen.core.omega, nominal_ssp_time=s.gait.t_ssp),
+    )
+    dsp = add("dsp_scaler", DspScaler(params=s.dsp_scaler, nominal_dsp_time=s.gait.t_dsp))
+    swing = add("swing_foot", SwingFootTrajectory(params=s.swing_foot))
+    zmp = add("zmp_controller", ZmpController(params=s.zmp_controller))
+    com = add("com_trajectory", ComTrajectory(params=s.com_trajectory))
+    ik = add("whole_body_ik", WholeBodyIkSystem(params=s.whole_body_ik))
+    c = b.Connect
+    c(st.GetOutputPort("state"), est.GetInputPort("state"))
+    c(st.GetOutputPort("contact_results"), est.GetInputPort("contact_results"))
+    for dst in (mpc, step, com):
+        c(est.GetOutputPort("capture_point"), dst.GetInputPort("capture_point"))
+    c(est.GetOutputPort("com"), com.GetInputPort("com"))
+    c(est.GetOutputPort("left_foot_wrench"), zmp.GetInputPort("left_foot_wrench"))
+    c(est.GetOutputPort("right_foot_wrench"), zmp.GetInputPort("right_foot_wrench"))
+    c(gen.GetOutputPort("horizon"), mpc.GetInputPort("horizon"))
+    for dst in (step, dsp, swing, zmp):
+        c(gen.GetOutputPort("gait_phase"), dst.GetInputPort("gait_phase"))
+    for dst in (swing, zmp):
+        c(gen.GetOutputPort("foot_positions"), dst.GetInputPort("foot_positions"))
+    for dst in (zmp, com):
+        c(mpc.GetOutputPort("desired_zmp"), dst.GetInputPort("desired_zmp"))
+    c(mpc.GetOutputPort("footstep_displacement"), step.GetInputPort("footstep_displacement"))
+    c(mpc.GetOutputPort("cp_end_of_ssp"), step.GetInputPort("cp_end_of_ssp"))
+    for dst in (gen, dsp, swing):
+        c(step.GetOutputPort("step_update"), dst.GetInputPort("step_update"))
+    c(step.GetOutputPort("optimal_step"), dsp.GetInputPort("optimal_step"))
+    c(dsp.GetOutputPort("dsp_time"), gen.GetInputPort("dsp_time"))
+    # foot target [x, y, z + dz, roll, pitch, yaw] = M [pose (x, y, z, yaw); offset (dz, r, p)]
+    m = np.zeros((6, 7))
+    m[0, 0] = m[1, 1] = m[2, 2] = m[2, 4] = m[3, 5] = m[4, 6] = m[5, 3] = 1.0
+    for side in ("left", "right"):
+        mux = b.AddNamedSystem(f"{side}_foot_target_mux", Multiplexer([4, 3]))
+        gain = b.AddNamedSystem(f"{side}_foot_target", MatrixGain(m))
+        c(swing.GetOutputPort(f"{side}_foot_pose"), mux.get_input_port(0))
+        c(zmp.GetOutputPort(f"{side}_foot_offset"), mux.get_input_port(1))
+        c(mux.get_output_port(), gain.get_input_port())
+        c(gain.get_output_port(), ik.GetInputPort(f"{side}_foot_target"))
+    pelvis = b.AddNamedSystem("pelvis_orientation", ConstantVectorSource(np.zeros(3)))
+    c(pelvis.get_output_port(), ik.GetInputPort("pelvis_orientation_target"))
+    c(com.GetOutputPort("com_desired"), ik.GetInputPort("com_target"))
+    vff = add("velocity_feedforward", VelocityFeedforward(mode=s.velocity_feedforward))
+    c(ik.GetOutputPort("desired_state"), vff.GetInputPort("desired_state"))
+    c(gen.GetOutputPort("gait_phase"), vff.GetInputPort("gait_phase"))
+    c(vff.GetOutputPort("desired_state"), st.GetInputPort("desired_state"))
+    d = np.zeros((2, 7))
+    d[0, 0], d[1, 0] = 1.0, -1.0  # shares (alpha, 1 - alpha) from desired_foot_loads[0]
+    shares = b.AddNamedSystem("support_shares", AffineSystem(D=d, y0=np.array([0.0, 1.0])))
+    c(zmp.GetOutputPort("desired_foot_loads"), shares.get_input_port())
+    c(shares.get_output_port(), st.GetInputPort("support_shares"))
+
+    for sysname, ports in LOGGED.items():
+        for port in ports:
+            sink = LogVectorOutput(sub[sysname].GetOutputPort(port), b, s.log_period)
+            sink.set_name(f"log_{log_key(sysname, port)}")
+    if meshcat is not None and s.visualization.markers:
+        _add_markers(b, meshcat, s.visualization.publish_period, sub)
+    diagram = b.Build()
+    diagram.set_name("walking")
+    q0 = standing_positions(s, ik.ik)
+    return WalkingSimulation(
+        diagram=diagram,
+        station=station,
+        scenario=s,
+        initial_positions=q0,
+        meshcat=meshcat,
+        systems=sub,
+    )
+
+
+def standing_positions(s: WalkingScenario, ik: WholeBodyIk) -> np.ndarray:
+    """Plant q of the standing start: IK of CoM over the feet midpoint at the LIPM height."""
+    _, q_full, _ = ik_for_standing(com_height=s.lipm_height, foot_y=s.gait.foot_y, ik=ik)
+    return q_full
+
+
+def simulate_walking(sim: WalkingSimulation, *, simulator: Simulator | None = None):
+    """Run from the standing start to ``scenario.end_time()``, stopping on a fall.
+
+    Returns (outcome, log dict, simulator)."""
+    simulator = simulator or Simulator(sim.diagram)
+    root = simulator.get_mutable_context()
+    plant = sim.station.plant
+    plant_ctx = plant.GetMyMutableContextFromRoot(root)
+    plant.SetPositions(plant_ctx, sim.initial_positions)
+    plant.SetVelocities(plant_ctx, np.zeros(plant.num_velocities()))
+    simulator.set_target_realtime_rate(sim.scenario.simulation.realtime_rate)
+    if sim.meshcat is not None:
+        start_recording(sim.meshcat, publish_period=sim.scenario.visualization.publish_period)
+    simulator.Initialize()
+    outcome: SimulationOutcome = simulate_until_fall(
+        simulator, fall_detector=sim.station.fall_detector, duration=sim.scenario.end_time()
+    )
+    log = sim.log(root)
+    if outcome.survived:  # still up, but is it still balanced? (the CP over the feet)
+        outside = cp_distance_outside(log["capture_point"][-1], log["support_polygon"][-1])
+        if outside > sim.scenario.final_cp_tolerance:
+            outcome = SimulationOutcome(
+                fell=True,
+                reason=f"CP {outside:.3f} m outside the support region at the end",
+                end_time=outcome.end_time,
+            )
+    return outcome, log, simulator
+
+
+def cp_distance_outside(cp, polygon) -> float:
+    """Distance [m] of the CP outside the box (x_min, x_max, y_min, y_max); 0 inside."""
+    dx = max(polygon[0] - cp[0], 0.0, cp[0] - polygon[1])
+    dy = max(polygon[2] - cp[1], 0.0, cp[1] - polygon[3])
+    return float(np.hypot(dx, dy))

@@ -1,0 +1,188 @@
+"""The walking scenario: the station's Scenario plus every walking block's parameters.
+
+``WalkingScenario`` extends :class:`diagrams.scenario.Scenario` (simulation, ground, initial
+pose, joint PD, pushes, fall detection, visualisation, output_dir) with one sub-config per
+block of the paper's Fig. 1 (each the block's own dataclass, defaults in its module):
+gait (footstep planner), pattern, geometry (support and dF bounds), mpc (CP-MPC),
+stepping (eq. 7), dsp_scaler (eq. 8), swing_foot, zmp_controller, com_trajectory,
+whole_body_ik and state_estimator; plus the walking run's own settings below. Two walking
+defaults differ from the blocks' own (reasons at _default_mpc / _default_zmp): mpc.w_step
+0.01 and zmp_controller.ankle_angle_limit 0.05 rad.
+
+One LIPM height: ``lipm_height`` (None = the CoM height of the walking-ready standing pose of
+the model, computed at build time) is given to the pattern generator, the CP-MPC, the state
+estimator and the desired-CoM integrator; their own ``com_height`` fields are overwritten
+with it, so omega = sqrt(g / c_z) is the same everywhere.
+
+Pushes may use either timing form; the walking builder resolves ``ssp_index`` +
+``fraction_left`` against the nominal gait schedule (conventions: t = t_start(k) + (1 - p)
+T_ssp).
+
+:func:`load_walking_scenario` reads YAML with ``yaml_load_typed``; an unknown field or a bad
+value raises ValueError naming it.
+"""
+
+import copy
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+import models
+from diagrams.scenario import Scenario, _unwrap_optional, check_fields
+from systems.com_trajectory import ComTrajectoryParams
+from systems.cp_mpc import CpMpcParams
+from systems.dsp_scaler import DspScalerParams
+from systems.footstep_planner import GaitParams, plan_footsteps
+from systems.pattern_generator import PatternGeneratorParams, SupportGeometry
+from systems.push import Push
+from systems.state_estimator import StateEstimatorParams
+from systems.step_adjustment import SteppingParams
+from systems.swing_foot import SwingFootParams
+from systems.validation import require_choice, require_in_range, require_nonnegative
+from systems.velocity_feedforward import MODES as FEEDFORWARD_MODES
+from systems.whole_body_ik import WholeBodyIkParams
+from systems.zmp_controller import ZmpControllerParams
+
+
+def _default_mpc() -> CpMpcParams:
+    # w_f = 0.01, the published foot-adjustment weight (cpmpc_2022, ICRA) instead of the LIPM
+    # default 100: dF is relative to the PRE-PLANNED landing (walking in place: x = 0), and a
+    # heavy w_f keeps pulling the pushed robot back to it, which needs late, large step
+    # changes the swing leg cannot follow; with 0.01 the MPC lets the walk continue where the
+    # push has put it (the paper's Fig. 3(a) run survives all 14 steps with it, not with 100).
+    return CpMpcParams(w_step=0.01)
+
+
+def _default_zmp() -> ZmpControllerParams:
+    # Ankle offsets clamped to 0.05 rad (published simulation clamp 0.15 rad): when a push
+    # drives the CoP to the heel the admittance keeps integrating and, with 0.15 rad, tilts the
+    # support foot onto its heel (the robot then falls backwards over it).
+    return ZmpControllerParams(ankle_angle_limit=0.05)
+
+
+@dataclass
+class WalkingScenario(Scenario):
+    """Everything a whole-body walking run needs (see the module docstring)."""
+
+    name: str = "walk_in_place"
+    gait: GaitParams = field(default_factory=GaitParams)
+    pattern: PatternGeneratorParams = field(default_factory=PatternGeneratorParams)
+    geometry: SupportGeometry = field(default_factory=SupportGeometry)
+    mpc: CpMpcParams = field(default_factory=lambda: _default_mpc())
+    stepping: SteppingParams = field(default_factory=SteppingParams)
+    dsp_scaler: DspScalerParams = field(default_factory=DspScalerParams)
+    swing_foot: SwingFootParams = field(default_factory=SwingFootParams)
+    zmp_controller: ZmpControllerParams = field(default_factory=lambda: _default_zmp())
+    com_trajectory: ComTrajectoryParams = field(default_factory=ComTrajectoryParams)
+    whole_body_ik: WholeBodyIkParams = field(default_factory=WholeBodyIkParams)
+    state_estimator: StateEstimatorParams = field(default_factory=StateEstimatorParams)
+    lipm_height: float | None = None  # c_z [m] above the sole; None = walking-ready CoM height
+    run_to_walk_end: bool = True  # run until the planned walk ends + stand_after_walk [-]
+    stand_after_walk: float = 1.0  # [s] standing time after the walk (run_to_walk_end)
+    log_period: float = 0.005  # [s] period of the signal log (npz)
+    # a run that did not fall still counts as a fall if at its end the measured CP is farther
+    # than this outside the support region (the robot is about to fall) [m]
+    final_cp_tolerance: float = 0.02
+    # which joints get the IK's finite-difference v_des (systems/velocity_feedforward.py)
+    velocity_feedforward: str = "legs_swing_ankle"
+
+    def validate(self, prefix: str = "scenario", joint_names=None) -> None:
+        super().validate(prefix, joint_names=joint_names)
+        if self.lipm_height is not None:
+            require_in_range(f"{prefix}.lipm_height", self.lipm_height, 0.5, 1.2, unit="m")
+        require_nonnegative(f"{prefix}.stand_after_walk", self.stand_after_walk, unit="s")
+        require_choice(
+            f"{prefix}.velocity_feedforward", self.velocity_feedforward, FEEDFORWARD_MODES
+        )
+        require_in_range(
+            f"{prefix}.final_cp_tolerance", self.final_cp_tolerance, 0.0, 1.0, unit="m"
+        )
+        require_in_range(f"{prefix}.log_period", self.log_period, 0.0, 0.1, unit="s", low_open=True)
+        if abs(self.swing_foot.control_period - self.simulation.time_step) > 1e-12:
+            raise ValueError(
+                f"{prefix}.swing_foot.control_period = {self.swing_foot.control_period:g} s: "
+                f"must equal simulation.time_step = {self.simulation.time_step:g} s"
+            )
+
+    def resolved_pushes(self) -> list[Push]:
+        """Pushes with absolute start times (the SSP form resolved on the nominal schedule)."""
+        sched = plan_footsteps(self.gait)
+        return [p.resolved(sched.ssp_start_time, self.gait.t_ssp) for p in self.pushes]
+
+    def end_time(self) -> float:
+        """Simulated time [s] of the run."""
+        if self.run_to_walk_end:
+            return plan_footsteps(self.gait).end_time() + self.stand_after_walk
+        return self.simulation.duration
+
+    def station_scenario(self) -> Scenario:
+        """A plain Scenario for make_tocabi_station (pushes resolved, walking fields dropped)."""
+        base = Scenario(
+            name=self.name,
+            simulation=copy.deepcopy(self.simulation),
+            ground=copy.deepcopy(self.ground),
+            initial_pose=copy.deepcopy(self.initial_pose),
+            joint_pd=copy.deepcopy(self.joint_pd),
+            pushes=self.resolved_pushes(),
+            fall_detection=copy.deepcopy(self.fall_detection),
+            visualization=copy.deepcopy(self.visualization),
+            output_dir=self.output_dir,
+        )
+        base.simulation.duration = self.end_time()
+        return base
+
+    def npz_path(self) -> Path:
+        return Path(self.output_dir) / f"{self.name}.npz"
+
+
+def resolve_annotations(schema) -> None:
+    """Replace string annotations (``from __future__ import annotations`` in a block's module)
+    by the real types in the dataclass fields of ``schema``'s tree: yaml_load_typed reads
+    ``Field.type`` and mistakes a string for a nested dataclass (e.g. stepping.enabled)."""
+    schema = _unwrap_optional(schema)
+    origin = typing.get_origin(schema)
+    if origin in (list, dict):
+        for arg in typing.get_args(schema):
+            resolve_annotations(arg)
+        return
+    if not dataclasses.is_dataclass(schema):
+        return
+    hints = typing.get_type_hints(schema)
+    for f in dataclasses.fields(schema):
+        if isinstance(f.type, str):
+            f.type = hints[f.name]
+        resolve_annotations(hints[f.name])
+
+
+def load_walking_scenario(path_or_text: "str | Path") -> "WalkingScenario":
+    """Load and validate a WalkingScenario from a YAML file path or YAML text."""
+    name_from_file = None
+    if isinstance(path_or_text, Path) or (
+        "\n" not in str(path_or_text) and str(path_or_text).endswith((".yaml", ".yml"))
+    ):
+        path = Path(path_or_text)
+        if not path.is_file():
+            raise ValueError(f"scenario file {str(path)!r} does not exist")
+        text = path.read_text()
+        name_from_file = path.stem
+    else:
+        text = str(path_or_text)
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ValueError(f"scenario: invalid YAML: {err}") from err
+    data = data or {}
+    check_fields(data, WalkingScenario)
+    resolve_annotations(WalkingScenario)
+    try:
+        scenario = yaml_load_typed(schema=WalkingScenario, data=text) if data else WalkingScenario()
+    except (RuntimeError, TypeError, ValueError, AssertionError) as err:
+        raise ValueError(f"scenario: {err}") from err
+    if name_from_file is not None and "name" not in data:
+        scenario.name = name_from_file
+    scenario.validate(joint_names=models.ACTUATED_JOINT_NAMES)
+    return scenario

@@ -1,0 +1,163 @@
+"""Disturbance polygons (paper Fig. 3(b), 4(b)): largest survived impulse per push direction.
+
+    python examples/disturbance_polygon.py                      # quick, LIPM, Fig. 3(b)
+    python examples/disturbance_polygon.py --setting full       # 12 directions, 1 N s
+    python examples/disturbance_polygon.py --figure 4b          # DSP scaler, T_dsp 0.3/0.2/0.1
+    python examples/disturbance_polygon.py --dask               # on a Dask LocalCluster
+    python examples/disturbance_polygon.py --dask tcp://host:8786   # on a running scheduler
+    python examples/disturbance_polygon.py --backend wholebody      # TOCABI (hours: see README)
+
+For each method, case (SSP 5, 70/50/30 % of the SSP left) and direction (paper convention,
+90 deg = push from back to front, +x) the largest impulse of a 0.2 s pelvis push that the
+robot survives (no fall until the planned walk ends) is found by bisection. Writes
+<out>.csv (one row per trial; rerun the same command to resume an interrupted sweep),
+<out>_polygons.csv (vertices, status, area) and <out>.png (polar plot); prints the areas.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+from diagrams.disturbance_polygon import PAPER_CASES, PAPER_DIRECTIONS_DEG, SweepCase
+from diagrams.sweep_backends import METHODS, LipmBackend, SyntheticBackend
+from diagrams.sweep_runner import SweepSpec, run_sweep
+
+DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "dp_lipm.yaml"
+# Methods the LIPM backend can run today (the others raise NotImplementedError).
+FIG3B_METHODS = ("proposed", "cpmpc_khadiv", "no_stepping")
+SETTINGS = {
+    # few directions, coarse bisection: minutes on 2 cores
+    "quick": dict(directions=(0.0, 90.0, 180.0, 270.0), tolerance=10.0, low=5.0, high=125.0),
+    # the paper's grid: every 30 deg, bisection to 1 N s
+    "full": dict(directions=PAPER_DIRECTIONS_DEG, tolerance=1.0, low=5.0, high=150.0),
+}
+
+
+def figure_cases(figure: str):
+    """(methods, cases) of a figure: 3b = three timings; 4b = 30 % left, T_dsp 0.3/0.2/0.1."""
+    if figure == "3b":
+        return FIG3B_METHODS, PAPER_CASES
+    cases = tuple(
+        SweepCase(name=f"p30_dsp{t:.1f}", fraction_left=0.3, t_dsp=t) for t in (0.3, 0.2, 0.1)
+    )
+    return ("proposed", "proposed_dsp"), cases
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--setting", choices=sorted(SETTINGS), default="quick")
+    p.add_argument("--figure", choices=("3b", "4b"), default="3b")
+    p.add_argument("--backend", choices=("lipm", "synthetic", "wholebody"), default="lipm")
+    p.add_argument(
+        "--scenario",
+        type=Path,
+        default=DEFAULT_SCENARIO,
+        help="scenario YAML (LIPM: dp_lipm.yaml; whole body: a walking scenario)",
+    )
+    p.add_argument("--methods", help=f"comma list from {list(METHODS)}")
+    p.add_argument("--cases", help="comma list of case names (e.g. p70,p30)")
+    p.add_argument("--directions", help="comma list of directions [deg]")
+    p.add_argument("--tolerance", type=float, help="bisection tolerance [N s]")
+    p.add_argument("--low", type=float, help="low end of the bracket [N s]")
+    p.add_argument("--high", type=float, help="upper bound of the bracket [N s]")
+    p.add_argument("--workers", type=int, default=2, help="local processes or Dask workers")
+    p.add_argument(
+        "--dask",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run on Dask: a scheduler address, or none for a LocalCluster",
+    )
+    p.add_argument("--serial", action="store_true", help="run trials in this process")
+    p.add_argument("--max-trials", type=int, default=None, help="stop after N new trials")
+    p.add_argument("--out", type=Path, default=None, help="output stem (default out/dp_...)")
+    p.add_argument("--synthetic-delay", type=float, default=0.0, help="s per synthetic trial")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+
+    setting = SETTINGS[args.setting]
+    methods, cases = figure_cases(args.figure)
+    if args.methods:
+        methods = tuple(m.strip() for m in args.methods.split(","))
+    if args.cases:
+        wanted = [c.strip() for c in args.cases.split(",")]
+        by_name = {c.name: c for c in cases}
+        unknown = [c for c in wanted if c not in by_name]
+        if unknown:
+            p.error(f"unknown case(s) {unknown}; known: {list(by_name)}")
+        cases = tuple(by_name[c] for c in wanted)
+    directions = setting["directions"]
+    if args.directions:
+        directions = tuple(float(d) for d in args.directions.split(","))
+    spec = SweepSpec(
+        methods=methods,
+        cases=cases,
+        directions_deg=directions,
+        impulse_low=args.low if args.low is not None else setting["low"],
+        impulse_high=args.high if args.high is not None else setting["high"],
+        tolerance=args.tolerance if args.tolerance is not None else setting["tolerance"],
+    )
+    if args.backend == "lipm":
+        backend = LipmBackend(scenario_path=str(args.scenario))
+    elif args.backend == "synthetic":
+        backend = SyntheticBackend(delay=args.synthetic_delay)
+    else:  # whole body: WalkingScenario defaults unless --scenario names a walking YAML
+        from diagrams.sweep_wholebody import WholeBodyBackend
+
+        path = None if args.scenario == DEFAULT_SCENARIO else str(args.scenario)
+        backend = WholeBodyBackend(scenario_path=path)
+    out = args.out or Path("out") / f"dp_{args.backend}_{args.figure}_{args.setting}"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    executor = "serial" if args.serial else ("dask" if args.dask is not None else "process")
+    outcome = run_sweep(
+        backend,
+        spec,
+        csv_path=out.with_suffix(".csv"),
+        executor=executor,
+        workers=args.workers,
+        dask_address=args.dask or None,
+        max_trials=args.max_trials,
+        progress=not args.no_progress,
+    )
+    outcome.write_polygons_csv(out.parent / f"{out.name}_polygons.csv")
+    print(
+        f"{outcome.trials_run} trials run, {outcome.trials_replayed} replayed from "
+        f"{out.with_suffix('.csv')}, {outcome.wall_time:.0f} s"
+    )
+    if not outcome.complete:
+        print("sweep incomplete: rerun the same command to resume")
+        return 1
+    outcome.plot(out.with_suffix(".png"))
+    for (method, case, d), search in outcome.searches.items():
+        if search.status == "at_upper_bound":
+            print(
+                f"note: {method} {case.name} {d:g} deg survived the upper bound "
+                f"{spec.impulse_high:g} N s (vertex is a floor): raise --high"
+            )
+        elif search.status == "below_lowest":
+            print(
+                f"note: {method} {case.name} {d:g} deg fell at the lowest impulse "
+                f"{spec.impulse_low:g} N s (vertex 0)"
+            )
+    areas = outcome.areas()
+    print(f"DP area [(N s)^2] ({len(directions)} directions, tolerance {spec.tolerance:g} N s)")
+    print("method".ljust(16) + "".join(c.name.rjust(14) for c in cases))
+    for m in methods:
+        print(m.ljust(16) + "".join(f"{areas[(m, c.name)]:14.0f}" for c in cases))
+    base = "cpmpc_khadiv" if args.figure == "3b" else "proposed"
+    top = "proposed" if args.figure == "3b" else "proposed_dsp"
+    if base in methods and top in methods:
+        ratios = [
+            100.0 * (areas[(top, c.name)] / areas[(base, c.name)] - 1.0)
+            if areas[(base, c.name)] > 0
+            else float("nan")
+            for c in cases
+        ]
+        print(f"{top} / {base} - 1 [%]".ljust(16) + "".join(f"{r:+14.1f}" for r in ratios))
+    print(f"wrote {out.with_suffix('.png')}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

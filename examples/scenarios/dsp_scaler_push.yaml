@@ -1,0 +1,45 @@
+# The paper's Fig. 4(a): 225 N in -x for 0.2 s at SSP 5 (left support) with 30 % of the swing
+# left, too late for the step to be adjusted; the DSP scaler shortens the next DSP. The example
+# runs it with and without the scaler (dsp_scaler.enabled is overridden).
+# Units: SI (m, s, N, rad) unless a field name says otherwise (deg). Every block's parameters
+# default to the values in its module (systems/*.py); see diagrams/walking_scenario.py.
+name: dsp_scaler_push
+simulation:
+  time_step: 0.0005            # [s] plant step: joint PD and the control chain at 2 kHz
+  contact_approximation: sap
+  realtime_rate: 0.0           # 0 = as fast as possible
+gait:
+  n_steps: 14                  # SSPs; SSP 1 is left support (the right foot swings first)
+  t_ssp: 0.6                   # [s]
+  t_dsp: 0.3                   # [s]
+  t_init: 2.12                 # [s] initial DSP (puts SSP 5 at 70 % left at 5.9 s)
+  foot_y: 0.1225               # [m] feet at y = +-0.1225
+stepping:
+  enabled: true                # eq. (7), weights 500:1:1000
+dsp_scaler:
+  enabled: true                # eq. (8)
+mpc:
+  w_step: 0.01                 # dF weight w_f (published ICRA value; see walking_scenario.py)
+zmp_controller:
+  ankle_angle_limit: 0.05      # [rad] clamp of the ankle admittance offsets (walking default)
+com_trajectory:
+  cp_pull_gain: 15.0           # [1/s] pull of the integrated CP to the measured CP
+  com_pull_gain: 5.0           # [1/s] pull of the desired CoM to the measured CoM
+velocity_feedforward: legs_swing_ankle  # IK v_des on all leg joints but the stance ankles
+fall_detection:
+  min_pelvis_height: 0.55      # [m]
+  max_tilt_deg: 40.0           # [deg]
+visualization:
+  enabled: true
+  publish_period: 0.03125      # [s] 32 frames per second
+  markers: true                # CoM, measured CP, desired/measured ZMP, steps, push arrow
+run_to_walk_end: true          # simulate to the end of the walk + stand_after_walk
+stand_after_walk: 1.0          # [s]
+log_period: 0.005              # [s] signal log (npz)
+output_dir: out
+pushes:
+  - magnitude: 225.0           # [N]
+    direction_deg: 270.0       # [deg] -x
+    duration: 0.2              # [s]
+    ssp_index: 5               # SSP 5: left support
+    fraction_left: 0.3         # 30 % of the nominal SSP left at the push start

@@ -1,0 +1,47 @@
+"""TOCABI walks in place: 14 steps of 0.9 s (0.6 s SSP + 0.3 s DSP), the paper's Fig. 1 loop.
+
+    python examples/walk_in_place.py [--scenario path.yaml] [--out dir] [--steps N]
+
+Writes <out>/walk_in_place.html (Meshcat recording: robot, CoM, measured CP, desired and
+measured ZMP, planned and adjusted footsteps), .png (the paper's plot layout) and .npz (every
+logged signal), and prints whether the robot stayed up and how well each foot landed.
+"""
+
+import argparse
+from pathlib import Path
+
+from diagrams.walking_report import run_walking
+from diagrams.walking_scenario import load_walking_scenario
+
+DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "walk_in_place.yaml"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO)
+    parser.add_argument("--out", type=Path, default=None, help="output directory")
+    parser.add_argument("--steps", type=int, default=None, help="number of steps (SSPs)")
+    args = parser.parse_args(argv)
+
+    scenario = load_walking_scenario(args.scenario)
+    if args.out is not None:
+        scenario.output_dir = str(args.out)
+    if args.steps is not None:
+        scenario.gait.n_steps = args.steps
+    outcome, _, summary, paths = run_walking(scenario)
+    for path in paths.values():
+        if path is not None:
+            print(f"wrote {path}")
+    print(outcome)
+    lo, hi = summary["pelvis_height_range"]
+    print(
+        f"{len(summary['landings'])} landings: largest position error "
+        f"{1e3 * summary['max_landing_error']:.1f} mm, orientation error "
+        f"{summary['max_landing_orientation_error']:.4f} rad; pelvis height {lo:.3f}..{hi:.3f} m,"
+        f" largest tilt {summary['max_tilt']:.3f} rad"
+    )
+    return 0 if outcome.survived else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,120 @@
+"""Disturbance-polygon maths: bisection to 1 N s with its edge cases, shoelace areas, plot."""
+
+import math
+import random
+
+import numpy as np
+import pytest
+
+from diagrams.disturbance_polygon import (
+    STATUS_AT_UPPER_BOUND,
+    STATUS_BELOW_LOWEST,
+    STATUS_BRACKETED,
+    BisectionSearch,
+    SweepCase,
+    bisect_threshold,
+    plot_disturbance_polygons,
+    polygon_area,
+    polygon_vertices,
+    push_force_components,
+)
+
+
+@pytest.mark.parametrize("threshold", [5.0, 5.4, 37.3, 80.0, 149.2])
+def test_bisection_finds_threshold_to_one_newton_second(threshold):
+    calls = []
+
+    def survives(impulse):
+        calls.append(impulse)
+        return impulse <= threshold
+
+    s = bisect_threshold(survives, low=5.0, high=150.0, tolerance=1.0)
+    assert s.status == STATUS_BRACKETED
+    lo, hi = s.bracket
+    assert s.result == lo
+    assert lo <= threshold < hi  # the threshold is bracketed ...
+    assert hi - lo <= 1.0  # ... to 1 N s
+    assert len(calls) <= s.max_trials == 2 + math.ceil(math.log2(145.0))
+    assert calls[:2] == [5.0, 150.0]  # low end first, then the upper bound
+
+
+def test_bisection_edge_cases():
+    below = bisect_threshold(lambda i: i <= 3.0, low=5.0, high=150.0)
+    assert below.status == STATUS_BELOW_LOWEST
+    assert below.result == 0.0
+    assert below.history == [(5.0, False)]  # one trial, no bisection
+
+    above = bisect_threshold(lambda i: i <= 500.0, low=5.0, high=150.0)
+    assert above.status == STATUS_AT_UPPER_BOUND
+    assert above.result == 150.0  # a lower bound on the true threshold
+    assert above.history == [(5.0, True), (150.0, True)]
+
+
+def test_bisection_refuses_wrong_replay_and_bad_bracket():
+    s = BisectionSearch(low=5.0, high=150.0, tolerance=1.0)
+    with pytest.raises(ValueError, match="expected 5.0"):
+        s.record(77.0, True)
+    with pytest.raises(ValueError, match="high"):
+        BisectionSearch(low=10.0, high=10.0)
+    with pytest.raises(ValueError, match="low"):
+        BisectionSearch(low=-1.0, high=10.0)
+    with pytest.raises(ValueError, match="tolerance"):
+        BisectionSearch(low=1.0, high=10.0, tolerance=0.0)
+    with pytest.raises(ValueError, match="fraction_left"):
+        SweepCase(name="x", fraction_left=1.5).validate()
+
+
+def test_push_direction_convention():
+    fx, fy = push_force_components(90.0, 100.0)  # back to front: +x
+    assert fx == pytest.approx(100.0) and fy == pytest.approx(0.0, abs=1e-12)
+    fx, fy = push_force_components(0.0, 100.0)  # F_y = -F cos(0): -y
+    assert fx == pytest.approx(0.0, abs=1e-12) and fy == pytest.approx(-100.0)
+    v = polygon_vertices([270.0, 90.0], [2.0, 3.0])  # sorted by direction
+    np.testing.assert_allclose(v, [[3.0, 0.0], [-2.0, 0.0]], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("n", "closed_form"),
+    [
+        (4, lambda r: 2.0 * r**2),  # square with its corners on the axes
+        (6, lambda r: 1.5 * math.sqrt(3.0) * r**2),  # regular hexagon
+        (12, lambda r: 3.0 * r**2),  # regular dodecagon (the paper's 30 deg grid)
+    ],
+)
+def test_area_of_regular_polygons(n, closed_form):
+    r = 47.5
+    dirs = [360.0 * i / n for i in range(n)]
+    assert polygon_area(dirs, [r] * n) == pytest.approx(closed_form(r), rel=1e-12)
+
+
+def test_area_of_irregular_polygon_matches_triangle_fan_and_is_order_free():
+    rng = random.Random(3)
+    dirs = [30.0 * i for i in range(12)]
+    radii = [rng.uniform(10.0, 90.0) for _ in dirs]
+    fan = sum(
+        0.5 * radii[i] * radii[(i + 1) % 12] * math.sin(math.radians(30.0)) for i in range(12)
+    )
+    assert polygon_area(dirs, radii) == pytest.approx(fan, rel=1e-12)
+    order = list(range(12))
+    rng.shuffle(order)
+    shuffled = polygon_area([dirs[i] for i in order], [radii[i] for i in order])
+    assert shuffled == pytest.approx(fan, rel=1e-12)
+    with pytest.raises(ValueError):
+        polygon_area(dirs, [-1.0] + radii[1:])
+
+
+def test_square_from_unit_axes_has_area_two():
+    # Vertices (0,-1), (1,0), (0,1), (-1,0): a square of side sqrt(2).
+    assert polygon_area([0, 90, 180, 270], [1, 1, 1, 1]) == pytest.approx(2.0)
+
+
+def test_polar_plot_writes_png(tmp_path):
+    dirs = [30.0 * i for i in range(12)]
+    polys = {
+        "p70": {"a": (dirs, [40.0] * 12), "b": (dirs, [30.0 + i for i in range(12)])},
+        "p30": {"a": (dirs, [20.0] * 12)},
+    }
+    path = tmp_path / "dp.png"
+    plot_disturbance_polygons(polys, path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert path.stat().st_size > 10_000

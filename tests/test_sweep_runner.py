@@ -1,0 +1,252 @@
+"""Sweep runner: results, CSV, resume after a kill, process pool and Dask paths, LIPM branch."""
+
+import csv
+import dataclasses
+import math
+
+import pytest
+
+from diagrams.disturbance_polygon import SweepCase, polygon_area
+from diagrams.sweep_backends import (
+    KHADIV_STEPPING_WEIGHTS,
+    LipmBackend,
+    SyntheticBackend,
+    apply_method,
+)
+from diagrams.sweep_runner import SweepSpec, read_results, run_sweep
+
+CASES = (SweepCase(name="p70", fraction_left=0.7), SweepCase(name="p30", fraction_left=0.3))
+SPEC = SweepSpec(
+    methods=("proposed", "no_stepping"),
+    cases=CASES,
+    directions_deg=(0.0, 90.0, 180.0, 270.0),
+    impulse_low=5.0,
+    impulse_high=150.0,
+    tolerance=1.0,
+)
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    return sorted(
+        (r["method"], r["case"], float(r["direction_deg"]), float(r["impulse_Ns"]), r["survived"])
+        for r in rows
+        if None not in r.values()  # a row cut short by a kill is ignored, as the runner does
+    )
+
+
+def _results(outcome):
+    return {k: (s.status, s.result) for k, s in outcome.searches.items()}
+
+
+def test_serial_sweep_finds_the_synthetic_thresholds(tmp_path):
+    backend = SyntheticBackend()
+    out = run_sweep(backend, SPEC, csv_path=tmp_path / "a.csv", executor="serial", progress=False)
+    assert out.complete
+    for (method, case, d), s in out.searches.items():
+        thr = backend.threshold(method, case, d)
+        assert s.result <= thr < s.result + 1.0, (method, case.name, d)
+    # one CSV row per trial, each consistent with the closed form
+    rows = _rows(tmp_path / "a.csv")
+    assert len(rows) == out.trials_run == sum(len(s.history) for s in out.searches.values())
+    for method, case_name, d, impulse, survived in rows:
+        case = next(c for c in CASES if c.name == case_name)
+        assert survived == str(int(impulse <= backend.threshold(method, case, d)))
+    # one prepare per (method, case): the trials branch from the snapshot
+    assert backend.prepared == len(SPEC.methods) * len(SPEC.cases)
+    areas = out.areas()
+    assert set(areas) == {(m, c.name) for m in SPEC.methods for c in CASES}
+    dirs, radii = out.polygons()["p70"]["proposed"]
+    assert areas[("proposed", "p70")] == pytest.approx(polygon_area(dirs, radii))
+    assert areas[("proposed", "p70")] > areas[("no_stepping", "p70")]
+
+
+def test_killed_sweep_resumes_to_the_same_results(tmp_path):
+    straight = run_sweep(
+        SyntheticBackend(),
+        SPEC,
+        csv_path=tmp_path / "straight.csv",
+        executor="serial",
+        progress=False,
+    )
+    path = tmp_path / "killed.csv"
+    k = 13
+    with pytest.raises(RuntimeError, match="killed"):
+        run_sweep(
+            SyntheticBackend(fail_after=k), SPEC, csv_path=path, executor="serial", progress=False
+        )
+    assert len(_rows(path)) == k  # every finished trial was written before the kill
+    with open(path, "a") as f:  # and the kill left half a row behind
+        f.write("synthetic,proposed,p70,5,0.7,,0.0,9")
+    # a run with a limit stops early, then a run without finishes
+    partial = run_sweep(
+        SyntheticBackend(), SPEC, csv_path=path, executor="serial", max_trials=7, progress=False
+    )
+    assert partial.trials_run == 7 and partial.trials_replayed == k and not partial.complete
+    resumed = run_sweep(SyntheticBackend(), SPEC, csv_path=path, executor="serial", progress=False)
+    assert resumed.complete
+    assert resumed.trials_replayed == k + 7
+    assert resumed.trials_replayed + resumed.trials_run == straight.trials_run  # nothing rerun
+    assert _results(resumed) == _results(straight)
+    assert _rows(path) == _rows(tmp_path / "straight.csv")
+    again = run_sweep(SyntheticBackend(), SPEC, csv_path=path, executor="serial", progress=False)
+    assert again.trials_run == 0 and _results(again) == _results(straight)
+
+
+def test_process_pool_gives_the_serial_results(tmp_path):
+    spec = dataclasses.replace(SPEC, cases=CASES[:1], methods=("proposed",))
+    serial = run_sweep(
+        SyntheticBackend(), spec, csv_path=tmp_path / "s.csv", executor="serial", progress=False
+    )
+    pooled = run_sweep(
+        SyntheticBackend(),
+        spec,
+        csv_path=tmp_path / "p.csv",
+        executor="process",
+        workers=2,
+        progress=False,
+    )
+    assert _results(pooled) == _results(serial)
+    assert _rows(tmp_path / "p.csv") == _rows(tmp_path / "s.csv")
+
+
+def test_dask_local_cluster_runs_a_tiny_sweep_and_shuts_down(tmp_path):
+    from dask.distributed import default_client
+
+    spec = SweepSpec(
+        methods=("proposed",),
+        cases=CASES[:1],
+        directions_deg=(90.0, 270.0),
+        impulse_low=5.0,
+        impulse_high=150.0,
+        tolerance=4.0,
+    )
+    serial = run_sweep(
+        SyntheticBackend(), spec, csv_path=tmp_path / "s.csv", executor="serial", progress=False
+    )
+    out = run_sweep(
+        SyntheticBackend(),
+        spec,
+        csv_path=tmp_path / "d.csv",
+        executor="dask",
+        workers=1,
+        dask_processes=False,
+        progress=False,
+    )
+    assert out.complete and _results(out) == _results(serial)
+    assert len(read_results(tmp_path / "d.csv")) == serial.trials_run
+    with pytest.raises(ValueError):
+        default_client()  # no client left running
+    # the scheduler-address path, against a cluster that outlives the sweep
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
+        remote = run_sweep(
+            SyntheticBackend(),
+            spec,
+            csv_path=tmp_path / "r.csv",
+            executor="dask",
+            dask_address=cluster.scheduler_address,
+            progress=False,
+        )
+        assert _results(remote) == _results(serial)
+        assert cluster.status.name == "running"  # the sweep closed its client, not the cluster
+
+
+def test_method_mapping_sets_switches_and_names_missing_methods():
+    from diagrams.lipm_walking import LipmScenario
+
+    base = LipmScenario()
+    m2 = apply_method(base, "cpmpc_khadiv")
+    assert m2.mpc.enable_footstep_adjustment is False
+    assert m2.stepping.nominal_source == "plan"
+    w_f, w_tau, w_b = KHADIV_STEPPING_WEIGHTS
+    assert m2.stepping.weight_step_location == [w_f, w_f]
+    assert m2.stepping.weight_step_time == w_tau and m2.stepping.weight_cp_offset == [w_b, w_b]
+    assert base.stepping.weight_step_time != w_tau  # the base scenario is untouched
+    assert apply_method(base, "no_stepping").stepping.enabled is False
+    assert apply_method(base, "proposed_dsp").dsp_scaler.enabled is True
+    for method in ("cp_feedback_khadiv", "zmp_mpc_stepping"):
+        assert apply_method(base, method).method == method
+        with pytest.raises(NotImplementedError, match=method):  # no `method` field to select
+            apply_method(object(), method)  # the block with (the whole-body scenario has none)
+    with pytest.raises(ValueError, match="method"):
+        apply_method(base, "nonsense")
+
+
+@pytest.mark.slow
+def test_lipm_trial_branched_from_snapshot_equals_full_simulation():
+    from diagrams.lipm_walking import LipmScenario
+
+    scenario = LipmScenario()
+    scenario.gait.n_steps = 6  # one step after the push SSP; the walk ends 3.3 s after it
+    backend = LipmBackend(scenario=scenario)
+    case = SweepCase(name="p70", fraction_left=0.7)
+    snap = backend.prepare_case("proposed", case)
+    assert not snap.fell_before_push and scenario.end_time() - snap.push_start > 3.0
+    for impulse, expect in ((30.0, True), (90.0, False)):
+        branched = backend.run_trial_from(snap, 270.0, impulse)
+        full = backend.run_full_trial("proposed", case, 270.0, impulse)
+        assert branched.survived == full.survived == expect, impulse
+        if expect:
+            assert math.isnan(branched.summary["fall_time"])
+        else:
+            assert branched.summary["fall_time"] == pytest.approx(
+                full.summary["fall_time"], abs=2e-3
+            )
+        assert branched.summary["max_cp_error"] == pytest.approx(
+            full.summary["max_cp_error"], rel=0.02
+        )
+    # the fall criterion is the one of issue 3's own run, simulate_lipm
+    from diagrams.lipm_walking import simulate_lipm
+
+    reference = apply_method(scenario, "proposed")
+    reference.pushes = [backend._push(case, 270.0, 90.0)]
+    own = simulate_lipm(reference)
+    assert not own.survived
+    assert own.fall_time == pytest.approx(branched.summary["fall_time"], abs=2e-3)
+
+
+def test_example_cli_writes_csvs_and_plot(tmp_path, capsys):
+    import runpy
+    from pathlib import Path
+
+    script = Path(__file__).parents[1] / "examples" / "disturbance_polygon.py"
+    main = runpy.run_path(str(script), run_name="cli")["main"]
+    out = tmp_path / "dp"
+    argv = ["--backend", "synthetic", "--serial", "--no-progress", "--out", str(out)]
+    assert main(argv + ["--directions", "0,90,180,270", "--max-trials", "5"]) == 1  # stopped
+    assert main(argv + ["--directions", "0,90,180,270"]) == 0  # resumed to the end
+    text = capsys.readouterr().out
+    assert "5 replayed" in text and "proposed / cpmpc_khadiv" in text
+    assert out.with_suffix(".png").stat().st_size > 10_000
+    with open(tmp_path / "dp_polygons.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 3 * 3 * 4  # methods x cases x directions
+    assert all(r["status"] == "bracketed" for r in rows)
+
+
+@pytest.mark.slow
+def test_wholebody_trials_branched_from_snapshot_equal_full_simulation():
+    from diagrams.sweep_wholebody import WholeBodyBackend
+    from diagrams.walking_scenario import WalkingScenario
+
+    scenario = WalkingScenario()
+    scenario.gait.n_steps = 2  # push in SSP 1 (left support): a short prepare
+    backend = WholeBodyBackend(scenario=scenario)
+    case = SweepCase(name="s1p70", ssp_index=1, fraction_left=0.7)
+    snap = backend.prepare_case("proposed", case)
+    assert not snap.fell_before_push
+    first = backend.run_trial_from(snap, 270.0, 150.0)
+    other = backend.run_trial_from(snap, 90.0, 150.0)  # a different push in between
+    again = backend.run_trial_from(snap, 270.0, 150.0)
+    full = backend.run_full_trial("proposed", case, 270.0, 150.0)
+    assert not first.survived and not other.survived and not full.survived
+    # Trials do not leak into each other beyond the IK's Python-side velocity history (v = 0
+    # for the first tick after a branch back in time, see WholeBodyIkSystem).
+    assert again.summary["fall_time"] == pytest.approx(first.summary["fall_time"], abs=2e-3)
+    assert again.summary["max_cp_error"] == pytest.approx(first.summary["max_cp_error"], rel=0.01)
+    assert first.summary["fall_time"] == pytest.approx(full.summary["fall_time"], abs=2e-3)
+    assert first.summary["max_cp_error"] == pytest.approx(full.summary["max_cp_error"], rel=0.02)
+    assert other.summary["fall_time"] != first.summary["fall_time"]  # the push was swapped
