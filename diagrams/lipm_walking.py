@@ -9,6 +9,15 @@ Fall criterion (LIPM): the robot has fallen when the measured CP is farther than
 LIPM's ZMP is clipped to that box, so a CP that far out can only be caught by a step longer than
 the dF bounds allow), checked at every simulator step, or when the walk ends with the CP
 outside the final support box (by more than 1 cm). A fall ends the simulation early.
+
+Controller variants (issue 5, paper Sec. VI-B): ``LipmScenario.method`` picks the balance
+controller block, named ``cp_mpc`` in every variant (``METHOD_CONTROLLERS``): the CP-MPC of
+eq. (6) (``systems/cp_mpc.py``), the instantaneous CP feedback of [15]
+(``systems/cp_feedback.py``) or the ZMP-tracking MPC of [21] (``systems/zmp_mpc.py``). The
+switches of each method (dF on/off, stepping weights and nominal source, DSP scaler) live in
+the sub-configs and are set together with ``method`` by ``diagrams.sweep_backends.apply_method``
+(one table, one shared parameter set); the diagram does not override them, so a YAML or a
+script can still flip a single switch.
 """
 
 import dataclasses
@@ -20,6 +29,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
+from systems.cp_feedback import CpFeedbackController, CpFeedbackParams
 from systems.cp_mpc import CpMpcController, CpMpcParams
 from systems.dsp_scaler import DspScaler, DspScalerParams
 from systems.footstep_planner import GaitParams, plan_footsteps
@@ -31,7 +41,8 @@ from systems.pattern_generator import (
 )
 from systems.push import Push, PushForce
 from systems.step_adjustment import SteppingController, SteppingParams
-from systems.validation import require_in_range, require_positive
+from systems.validation import require_choice, require_in_range, require_positive
+from systems.zmp_mpc import ZmpMpcController, ZmpMpcParams
 
 # CoM height [m] above the sole in the walking-ready pose: forward kinematics of
 # models/tocabi.urdf standing on both feet (``walking_ready_com_height()``, 0.8863 m; a test
@@ -53,6 +64,17 @@ def walking_ready_com_height() -> float:
     return float(plant.CalcCenterOfMassPositionInWorld(context)[2])
 
 
+# method -> balance-controller block (the method names of diagrams.sweep_backends)
+METHOD_CONTROLLERS = {
+    "proposed": "cp_mpc",  # CP-MPC with dF + stepping 500:1:1000 (DSP scaler off)
+    "proposed_dsp": "cp_mpc",  # the same with the DSP scaler
+    "cpmpc_khadiv": "cp_mpc",  # method 2: CP-MPC [11] without dF + stepping [24]
+    "cp_feedback_khadiv": "cp_feedback",  # method 3: CP feedback [15] + stepping [24]
+    "zmp_mpc_stepping": "zmp_mpc",  # method 4: ZMP-MPC with dF [21] + our stepping
+    "no_stepping": "cp_mpc",  # fixed footsteps, CP-MPC ZMP only
+}
+
+
 def _default_lipm() -> LipmParams:
     return LipmParams(mass=95.6, com_height=WALKING_READY_COM_HEIGHT)
 
@@ -61,10 +83,13 @@ def _default_lipm() -> LipmParams:
 class LipmScenario:
     """Everything a LIPM walking run needs (YAML-loadable with yaml_load_typed)."""
 
+    method: str = "proposed"  # controller variant, a key of METHOD_CONTROLLERS
     gait: GaitParams = field(default_factory=GaitParams)
     pattern: PatternGeneratorParams = field(default_factory=PatternGeneratorParams)
     geometry: SupportGeometry = field(default_factory=SupportGeometry)
-    mpc: CpMpcParams = field(default_factory=CpMpcParams)
+    mpc: CpMpcParams = field(default_factory=CpMpcParams)  # also Ts of every controller
+    cp_feedback: CpFeedbackParams = field(default_factory=CpFeedbackParams)  # method 3
+    zmp_mpc: ZmpMpcParams = field(default_factory=ZmpMpcParams)  # method 4
     stepping: SteppingParams = field(default_factory=SteppingParams)
     dsp_scaler: DspScalerParams = field(default_factory=DspScalerParams)
     lipm: LipmParams = field(default_factory=_default_lipm)
@@ -74,10 +99,13 @@ class LipmScenario:
     log_period: float = 0.004  # period of the signal log [s]
 
     def validate(self, prefix: str = "scenario") -> None:
+        require_choice(f"{prefix}.method", self.method, METHOD_CONTROLLERS)
         self.gait.validate(f"{prefix}.gait")
         self.pattern.validate(f"{prefix}.pattern")
         self.geometry.validate(f"{prefix}.geometry")
         self.mpc.validate(f"{prefix}.mpc")
+        self.cp_feedback.validate(f"{prefix}.cp_feedback")
+        self.zmp_mpc.validate(f"{prefix}.zmp_mpc")
         self.stepping.validate(f"{prefix}.stepping")
         self.dsp_scaler.validate(f"{prefix}.dsp_scaler")
         self.lipm.validate(f"{prefix}.lipm")
@@ -109,9 +137,36 @@ def load_lipm_scenario(path: str) -> LipmScenario:
     return scenario
 
 
+def horizon_samples(scenario: LipmScenario) -> int:
+    """N of the pattern generator's horizon: the ZMP-MPC's own N (2.5 s) or the CP-MPC's."""
+    if METHOD_CONTROLLERS[scenario.method] == "zmp_mpc":
+        return scenario.zmp_mpc.horizon_samples
+    return scenario.mpc.horizon_samples
+
+
+def make_balance_controller(scenario: LipmScenario):
+    """The balance-controller block of ``scenario.method`` (ports as ``CpMpcController``; the
+    ZMP-MPC takes ``com`` and ``com_velocity`` instead of ``capture_point``)."""
+    zc = scenario.lipm.com_height
+    m = scenario.geometry.max_footsteps
+    kind = METHOD_CONTROLLERS[scenario.method]
+    if kind == "cp_feedback":
+        return CpFeedbackController(params=scenario.cp_feedback, com_height=zc)
+    if kind == "zmp_mpc":
+        return ZmpMpcController(
+            params=scenario.zmp_mpc,
+            horizon_samples=scenario.zmp_mpc.horizon_samples,
+            sample_time=scenario.mpc.sample_time,
+            com_height=zc,
+            max_footsteps=m,
+        )
+    return CpMpcController(params=scenario.mpc, com_height=zc, max_footsteps=m)
+
+
 def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
-    """The closed loop. Named systems: pattern_generator, cp_mpc, stepping, dsp_scaler, lipm,
-    push; every signal of the contract is logged by a sink named ``log_<signal>``."""
+    """The closed loop. Named systems: pattern_generator, cp_mpc (the balance controller of
+    ``scenario.method``), stepping, dsp_scaler, lipm, push; every signal of the contract is
+    logged by a sink named ``log_<signal>``."""
     scenario.validate()
     b = DiagramBuilder()
     zc = scenario.lipm.com_height
@@ -121,17 +176,12 @@ def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
             gait=scenario.gait,
             com_height=zc,
             geometry=scenario.geometry,
-            horizon_samples=scenario.mpc.horizon_samples,
+            horizon_samples=horizon_samples(scenario),
             sample_time=scenario.mpc.sample_time,
             params=scenario.pattern,
         ),
     )
-    mpc = b.AddNamedSystem(
-        "cp_mpc",
-        CpMpcController(
-            params=scenario.mpc, com_height=zc, max_footsteps=scenario.geometry.max_footsteps
-        ),
-    )
+    mpc = b.AddNamedSystem("cp_mpc", make_balance_controller(scenario))
     step = b.AddNamedSystem(
         "stepping",
         SteppingController(
@@ -148,7 +198,9 @@ def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
     c(gen.GetOutputPort("gait_phase"), dsp.GetInputPort("gait_phase"))
     c(gen.GetOutputPort("horizon"), mpc.GetInputPort("horizon"))
     c(gen.GetOutputPort("support_polygon"), lipm.GetInputPort("support_polygon"))
-    c(lipm.GetOutputPort("capture_point"), mpc.GetInputPort("capture_point"))
+    for port in ("capture_point", "com", "com_velocity"):
+        if mpc.HasInputPort(port):
+            c(lipm.GetOutputPort(port), mpc.GetInputPort(port))
     c(lipm.GetOutputPort("capture_point"), step.GetInputPort("capture_point"))
     c(mpc.GetOutputPort("desired_zmp"), lipm.GetInputPort("zmp_command"))
     c(mpc.GetOutputPort("footstep_displacement"), step.GetInputPort("footstep_displacement"))

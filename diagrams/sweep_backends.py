@@ -1,0 +1,391 @@
+"""Simulator backends of the disturbance-polygon sweep (interface: diagrams.sweep_runner).
+
+- :class:`LipmBackend`: the LIPM walking diagram of ``diagrams.lipm_walking`` (issue 3). The
+  walk of a (method, case) is simulated once up to the push start and the Drake context is
+  cloned there (``Context.Clone``); each trial builds the same diagram with its push, copies
+  the snapshot into the fresh context (``SetTimeStateAndParametersFrom``) and simulates from
+  the push to the end of the walk (initialization events suppressed: they already ran).
+- :class:`SyntheticBackend`: a closed-form survival threshold per direction, for tests and
+  benchmarks of the runner (optionally slow, or raising after k trials to mimic a kill).
+
+Methods (issue 5; ``apply_method`` maps a name to switches of the scenario tree, the shared
+parameters are never tuned per method):
+
+- ``proposed``: CP-MPC with dF, stepping fed dF_1 and xi_T (500:1:1000), DSP scaler off
+  (Fig. 3(b)); ``proposed_dsp``: the same with the DSP scaler on (Fig. 4(b)).
+- ``cpmpc_khadiv``: previous CP-MPC [11] (no dF) + stepping of [24] from the plan (1:5:1000).
+- ``cp_feedback_khadiv``: instantaneous CP feedback [15] (``systems/cp_feedback.py``) +
+  stepping [24] from the plan (1:5:1000).
+- ``zmp_mpc_stepping``: ZMP-tracking MPC with footstep variables [21]
+  (``systems/zmp_mpc.py``) + our stepping fed its dF_1 and end-of-SSP CP (500:1:1000).
+- ``no_stepping``: fixed footsteps, MPC ZMP only (no dF): the floor.
+
+A scenario with a ``method`` field (``LipmScenario``) gets it set too: it picks the balance
+controller block (``diagrams.lipm_walking.METHOD_CONTROLLERS``). A scenario without one (the
+whole-body ``WalkingScenario``) always runs the CP-MPC, so the two methods that need another
+block raise NotImplementedError there.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import math
+from dataclasses import dataclass
+
+from diagrams.disturbance_polygon import SweepCase
+from diagrams.sweep_runner import SimulatorBackend, TrialResult
+from systems.push import Push
+
+OUR_STEPPING_WEIGHTS = (500.0, 1.0, 1000.0)  # w_F : w_tau : w_b of the paper's stepping QP
+KHADIV_STEPPING_WEIGHTS = (1.0, 5.0, 1000.0)  # w_F : w_tau : w_b of [24]
+
+# method -> {dotted scenario field: value}
+METHOD_SWITCHES: dict[str, dict | None] = {
+    "proposed": {
+        "mpc.enable_footstep_adjustment": True,
+        "stepping.enabled": True,
+        "stepping.nominal_source": "mpc",
+        "stepping.weights": OUR_STEPPING_WEIGHTS,
+        "dsp_scaler.enabled": False,
+    },
+    "proposed_dsp": {
+        "mpc.enable_footstep_adjustment": True,
+        "stepping.enabled": True,
+        "stepping.nominal_source": "mpc",
+        "stepping.weights": OUR_STEPPING_WEIGHTS,
+        "dsp_scaler.enabled": True,
+    },
+    "cpmpc_khadiv": {
+        "mpc.enable_footstep_adjustment": False,
+        "stepping.enabled": True,
+        "stepping.nominal_source": "plan",
+        "stepping.weights": KHADIV_STEPPING_WEIGHTS,
+        "dsp_scaler.enabled": False,
+    },
+    "cp_feedback_khadiv": {
+        "mpc.enable_footstep_adjustment": False,  # unused by the CP feedback: no dF anywhere
+        "stepping.enabled": True,
+        "stepping.nominal_source": "plan",
+        "stepping.weights": KHADIV_STEPPING_WEIGHTS,
+        "dsp_scaler.enabled": False,
+    },
+    "zmp_mpc_stepping": {
+        "zmp_mpc.enable_footstep_adjustment": True,
+        "stepping.enabled": True,
+        "stepping.nominal_source": "mpc",
+        "stepping.weights": OUR_STEPPING_WEIGHTS,
+        "dsp_scaler.enabled": False,
+    },
+    "no_stepping": {
+        "mpc.enable_footstep_adjustment": False,
+        "stepping.enabled": False,
+        "dsp_scaler.enabled": False,
+    },
+}
+# methods whose balance controller is not the CP-MPC (needs a scenario with a ``method`` field)
+OTHER_BLOCK = {
+    "cp_feedback_khadiv": "the instantaneous CP feedback block [15] (systems/cp_feedback.py)",
+    "zmp_mpc_stepping": "the ZMP-MPC block [21] (systems/zmp_mpc.py)",
+}
+METHODS = tuple(METHOD_SWITCHES)
+
+
+def _set_field(scenario, dotted: str, value, method: str) -> None:
+    *parents, leaf = dotted.split(".")
+    obj = scenario
+    for name in parents:
+        if not hasattr(obj, name):
+            raise NotImplementedError(
+                f"method {method!r}: the scenario has no {name!r} (needed for {dotted})"
+            )
+        obj = getattr(obj, name)
+    if leaf == "weights":  # w_F : w_tau : w_b of SteppingParams
+        w_f, w_tau, w_b = value
+        targets = {
+            "weight_step_location": [w_f, w_f],
+            "weight_step_time": w_tau,
+            "weight_cp_offset": [w_b, w_b],
+        }
+    else:
+        targets = {leaf: value}
+    for name, v in targets.items():
+        if not hasattr(obj, name):
+            raise NotImplementedError(
+                f"method {method!r}: switch {'.'.join(parents + [name])} does not exist"
+            )
+        setattr(obj, name, copy.deepcopy(v))
+
+
+def apply_method(scenario, method: str):
+    """A deep copy of ``scenario`` with ``method`` (if it has the field) and its switches set."""
+    if method not in METHOD_SWITCHES:
+        raise ValueError(f"method = {method!r}: must be one of {list(METHOD_SWITCHES)}")
+    switches = METHOD_SWITCHES[method]
+    has_field = hasattr(scenario, "method")
+    if method in OTHER_BLOCK and not has_field:
+        raise NotImplementedError(
+            f"method {method!r} needs {OTHER_BLOCK[method]}, which "
+            f"{type(scenario).__name__} cannot select (no 'method' field)"
+        )
+    out = copy.deepcopy(scenario)
+    if has_field:
+        out.method = method
+    for dotted, value in switches.items():
+        _set_field(out, dotted, value, method)
+    return out
+
+
+def apply_case(scenario, case: SweepCase):
+    """``scenario`` (modified in place) with the case's nominal DSP time, if it sets one."""
+    if case.t_dsp is not None:
+        scenario.gait.t_dsp = float(case.t_dsp)
+    return scenario
+
+
+@dataclass
+class LipmSnapshot:
+    """State of the walk of one (method, case) at the push start."""
+
+    scenario: object  # LipmScenario with method and case applied, no pushes
+    case: SweepCase
+    push_start: float  # [s]
+    context: object  # Drake context (clone) at push_start, or None if fallen before
+    fell_before_push: bool
+
+
+class LipmBackend(SimulatorBackend):
+    """Trials on the LIPM walking diagram (diagrams.lipm_walking).
+
+    Survived: the LIPM fall criterion of ``simulate_lipm`` (CP never more than
+    ``fall_cp_distance`` outside the support box, CP inside the final box) up to
+    ``scenario.end_time()`` (end of the walk + 1 s). Summary (from the push on, every
+    simulator step): ``push_start`` [s]; ``fall_time`` [s] (nan if survived);
+    ``max_cp_error`` [m] max |xi - xi_ref|; ``min_dsp_time`` [s] min T_dsp^opt;
+    ``max_dsp_scale`` [-] max s; ``max_step_shift`` [m] max |F_des - F_ref,1| during SSPs.
+    """
+
+    name = "lipm"
+    summary_fields = (
+        "push_start",
+        "fall_time",
+        "max_cp_error",
+        "min_dsp_time",
+        "max_dsp_scale",
+        "max_step_shift",
+    )
+
+    def __init__(self, *, scenario=None, scenario_path: str | None = None, push_duration=0.2):
+        super().__init__()
+        from diagrams.lipm_walking import LipmScenario, load_lipm_scenario
+
+        if scenario is not None and scenario_path is not None:
+            raise ValueError("LipmBackend: give scenario or scenario_path, not both")
+        if scenario_path is not None:
+            scenario = load_lipm_scenario(str(scenario_path))
+        self.scenario = copy.deepcopy(scenario) if scenario is not None else LipmScenario()
+        self.scenario.pushes = []
+        self.scenario.validate()
+        if not push_duration > 0:
+            raise ValueError(f"push_duration = {push_duration!r}: must be > 0 s")
+        self.push_duration = float(push_duration)
+
+    def cache_key(self) -> str:
+        text = repr(dataclasses.asdict(self.scenario)) + repr(self.push_duration)
+        return "lipm:" + hashlib.sha1(text.encode()).hexdigest()
+
+    def _push(self, case: SweepCase, direction_deg: float, impulse: float) -> Push:
+        return Push(
+            magnitude=float(impulse) / self.push_duration,
+            direction_deg=float(direction_deg),
+            duration=self.push_duration,
+            ssp_index=int(case.ssp_index),
+            fraction_left=float(case.fraction_left),
+        )
+
+    def _simulator(self, scenario, summary: dict | None):
+        """(simulator, diagram, fell flag dict) with the LIPM fall monitor installed."""
+        from pydrake.systems.analysis import Simulator
+        from pydrake.systems.framework import EventStatus
+
+        from diagrams.lipm_walking import cp_distance_outside, make_lipm_walking_diagram
+
+        diagram = make_lipm_walking_diagram(scenario=scenario)
+        sim = Simulator(diagram)
+        gen = diagram.GetSubsystemByName("pattern_generator")
+        lipm = diagram.GetSubsystemByName("lipm")
+        dsp = diagram.GetSubsystemByName("dsp_scaler")
+        step = diagram.GetSubsystemByName("stepping")
+        fall = {"t": None}
+
+        def monitor(root):
+            g = gen.GetMyContextFromRoot(root)
+            cp = lipm.GetOutputPort("capture_point").Eval(lipm.GetMyContextFromRoot(root))
+            poly = gen.GetOutputPort("support_polygon").Eval(g)
+            if summary is not None:
+                err = cp - gen.GetOutputPort("cp_reference").Eval(g)
+                d = dsp.GetMyContextFromRoot(root)
+                phase = gen.GetOutputPort("gait_phase").Eval(g)
+                upd = step.GetOutputPort("step_update").Eval(step.GetMyContextFromRoot(root))
+                shift = math.hypot(upd[0] - phase[6], upd[1] - phase[7]) if phase[0] > 0.5 else 0
+                summary["max_cp_error"] = max(summary["max_cp_error"], math.hypot(*err))
+                t_dsp = float(dsp.GetOutputPort("dsp_time").Eval(d)[0])
+                summary["min_dsp_time"] = min(summary["min_dsp_time"], t_dsp)
+                s = float(dsp.GetOutputPort("dsp_scale").Eval(d)[0])
+                summary["max_dsp_scale"] = max(summary["max_dsp_scale"], s)
+                summary["max_step_shift"] = max(summary["max_step_shift"], shift)
+            if cp_distance_outside(cp, poly) > scenario.fall_cp_distance:
+                fall["t"] = root.get_time()
+                return EventStatus.ReachedTermination(diagram, "LIPM fell: CP outside reach")
+            return EventStatus.Succeeded()
+
+        sim.set_monitor(monitor)
+        return sim, diagram, fall
+
+    @staticmethod
+    def _set_initial_com(diagram, context) -> None:
+        gen = diagram.GetSubsystemByName("pattern_generator")
+        lipm = diagram.GetSubsystemByName("lipm")
+        mid = 0.5 * (gen.core.nominal.initial_left + gen.core.nominal.initial_right)
+        lipm.set_initial_state(lipm.GetMyMutableContextFromRoot(context), com=mid)
+
+    @staticmethod
+    def _ends_inside(scenario, diagram, context) -> bool:
+        from diagrams.lipm_walking import cp_distance_outside
+
+        gen = diagram.GetSubsystemByName("pattern_generator")
+        lipm = diagram.GetSubsystemByName("lipm")
+        cp = lipm.GetOutputPort("capture_point").Eval(lipm.GetMyContextFromRoot(context))
+        poly = gen.GetOutputPort("support_polygon").Eval(gen.GetMyContextFromRoot(context))
+        return cp_distance_outside(cp, poly) <= 1e-3  # as simulate_lipm
+
+    def check_method(self, method: str) -> None:
+        apply_method(self.scenario, method)
+
+    def _scenario_for(self, method: str, case: SweepCase):
+        return apply_case(apply_method(self.scenario, method), case)
+
+    def prepare_case(self, method: str, case: SweepCase) -> LipmSnapshot:
+        scenario = self._scenario_for(method, case)
+        t_push = (
+            self._push(case, 0.0, 1.0)
+            .resolved(lambda k: _ssp_start(scenario, k), scenario.gait.t_ssp)
+            .start_time
+        )
+        sim, diagram, fall = self._simulator(scenario, None)
+        ctx = sim.get_mutable_context()
+        self._set_initial_com(diagram, ctx)
+        sim.Initialize()
+        sim.AdvanceTo(t_push)
+        fell = fall["t"] is not None
+        return LipmSnapshot(
+            scenario=scenario,
+            case=case,
+            push_start=float(t_push),
+            context=None if fell else ctx.Clone(),
+            fell_before_push=fell,
+        )
+
+    def _new_summary(self, t_push: float) -> dict:
+        return {
+            "push_start": t_push,
+            "fall_time": math.nan,
+            "max_cp_error": 0.0,
+            "min_dsp_time": math.inf,
+            "max_dsp_scale": 0.0,
+            "max_step_shift": 0.0,
+        }
+
+    def run_trial_from(self, snapshot: LipmSnapshot, direction_deg, impulse) -> TrialResult:
+        from pydrake.systems.analysis import InitializeParams
+
+        summary = self._new_summary(snapshot.push_start)
+        if snapshot.fell_before_push:
+            summary["fall_time"] = snapshot.push_start
+            return TrialResult(survived=False, summary=summary)
+        scenario = copy.deepcopy(snapshot.scenario)
+        scenario.pushes = [self._push(snapshot.case, direction_deg, impulse)]
+        sim, diagram, fall = self._simulator(scenario, summary)
+        ctx = sim.get_mutable_context()
+        ctx.SetTimeStateAndParametersFrom(snapshot.context)
+        sim.Initialize(InitializeParams(suppress_initialization_events=True))
+        sim.AdvanceTo(scenario.end_time())
+        return self._finish(scenario, diagram, ctx, fall, summary)
+
+    def _finish(self, scenario, diagram, ctx, fall, summary) -> TrialResult:
+        survived = fall["t"] is None and self._ends_inside(scenario, diagram, ctx)
+        if fall["t"] is not None:
+            summary["fall_time"] = fall["t"]
+        return TrialResult(survived=survived, summary=summary)
+
+    def run_full_trial(self, method: str, case: SweepCase, direction_deg, impulse) -> TrialResult:
+        """The same trial simulated from t = 0 with the push in the diagram (no branching);
+        the summary covers the whole walk."""
+        scenario = self._scenario_for(method, case)
+        scenario.pushes = [self._push(case, direction_deg, impulse)]
+        t_push = scenario.resolved_pushes()[0].start_time
+        summary = self._new_summary(t_push)
+        sim, diagram, fall = self._simulator(scenario, summary)
+        ctx = sim.get_mutable_context()
+        self._set_initial_com(diagram, ctx)
+        sim.Initialize()
+        sim.AdvanceTo(scenario.end_time())
+        return self._finish(scenario, diagram, ctx, fall, summary)
+
+
+def _ssp_start(scenario, k: int) -> float:
+    from systems.footstep_planner import plan_footsteps
+
+    return plan_footsteps(scenario.gait).ssp_start_time(k)
+
+
+class SyntheticBackend(SimulatorBackend):
+    """Survives iff impulse <= threshold(method, case, direction): a smooth closed form.
+
+    threshold = base * scale[method] * (1 - 0.4 (1 - p)) * (1 + 0.3 cos(theta - 90 deg)),
+    with p the case's fraction left. ``delay`` [s] sleeps per trial (benchmarks);
+    ``fail_after`` raises RuntimeError at trial number fail_after + 1 in this process (a kill).
+    """
+
+    name = "synthetic"
+    summary_fields = ("threshold",)
+
+    def __init__(self, *, base=60.0, scales=None, delay=0.0, fail_after=None, push_duration=0.2):
+        super().__init__()
+        self.base = float(base)
+        self.scales = dict(scales or {"proposed": 1.0, "cpmpc_khadiv": 0.9, "no_stepping": 0.6})
+        self.delay = float(delay)
+        self.fail_after = fail_after
+        self.push_duration = float(push_duration)
+        self.trials = 0
+        self.prepared = 0
+
+    def cache_key(self) -> str:
+        return f"synthetic:{self.base}:{sorted(self.scales.items())}:{self.delay}:{self.fail_after}"
+
+    def threshold(self, method: str, case: SweepCase, direction_deg: float) -> float:
+        th = math.radians(direction_deg - 90.0)
+        p = case.fraction_left
+        return self.base * self.scales[method] * (1 - 0.4 * (1 - p)) * (1 + 0.3 * math.cos(th))
+
+    def check_method(self, method: str) -> None:
+        if method not in self.scales:
+            raise NotImplementedError(f"method {method!r} not in the synthetic backend")
+
+    def prepare_case(self, method: str, case: SweepCase):
+        self.check_method(method)
+        self.prepared += 1
+        return (method, case)
+
+    def run_trial_from(self, snapshot, direction_deg, impulse) -> TrialResult:
+        import time
+
+        if self.fail_after is not None and self.trials >= self.fail_after:
+            raise RuntimeError(f"synthetic backend killed after {self.trials} trials")
+        self.trials += 1
+        if self.delay > 0:
+            time.sleep(self.delay)
+        method, case = snapshot
+        thr = self.threshold(method, case, direction_deg)
+        return TrialResult(survived=impulse <= thr, summary={"threshold": thr})

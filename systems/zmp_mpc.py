@@ -1,0 +1,311 @@
+"""ZMP-tracking MPC with footstep adjustment (Wieber [19], Herdt et al. [20], [21]): method 4.
+
+Per axis the LIPM CoM state x = (c, c_dot, c_ddot) is driven by a piecewise-constant CoM jerk
+over N samples of Ts (the CP-MPC's Ts; N = 125, the published 2.5 s, see ``ZmpMpcParams``;
+the pattern generator's ``MpcHorizon`` is built with this N when this block is in use):
+
+    x_{k+1} = A x_k + B j_k,  A = [[1, Ts, Ts^2/2], [0, 1, Ts], [0, 0, 1]],
+    B = [Ts^3/6, Ts^2/2, Ts],  z_k = c_k - c_ddot_k / omega^2  (the LIPM ZMP).
+
+The measured (c, c_dot) start the prediction; c_ddot_0 is free (on a LIPM the ZMP, hence the
+acceleration, can jump), so U = [c_ddot_0, j_0 .. j_{N-2}] maps one-to-one onto the ZMP
+samples Z = [z_0 .. z_{N-1}] (the samples of the horizon's ZMP bounds):
+Z = Z_s (c, c_dot) + Z_u U with Z_u lower triangular and invertible. The program is written in
+the variables [Z; dF] so that its constraints are exactly those of the CP-MPC (A_p = [I_N,
+-S_f] from the same ``MpcHorizon``, dF bounds; ``CpMpc.zmp_constraint``/``step_bounds`` are
+reused) and the jerk is the linear map J = J_z Z + J_s (c, c_dot). Cost:
+
+    alpha ||J||^2 + gamma ||Z - Z_ref - S_t dF||^2 + w_f ||dF||^2,
+
+Z_ref the ZMP reference of the pre-planned footsteps (p_ref of the plan in force minus S_t times
+the displacement already applied) so that Z_ref + S_t dF is the reference of the shifted
+footsteps; S_t = (S_f,lower + S_f,upper) / 2 (equal to S_f in an SSP; in a DSP, where the
+reference moves from one foot to the other, half the displacement of the landing foot).
+alpha = 1e-6, gamma = 1.0 are the published TOCABI Wieber-MPC weights. No terminal constraint
+(as in [19], [21]): the horizon (2.5 s, as on TOCABI) is what keeps the CoM bounded.
+
+Outputs as the CP-MPC's: P_0 = z_0, dF_1, xi_T = c + c_dot / omega of the prediction at the end
+of the current SSP (exact jerk integration from the sample before it), status.
+"""
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from systems.capture_point import natural_frequency
+from systems.cp_mpc import CpMpc, CpMpcPlan
+from systems.mpc_horizon import MpcHorizon
+from systems.validation import require_finite, require_in_range, require_positive
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass
+class ZmpMpcParams:
+    """Horizon, weights and solver settings of the ZMP-MPC (Ts is the CP-MPC's)."""
+
+    # N [-]: 2.5 s at 50 Hz, the published TOCABI Wieber MPC. With the CP-MPC's 1.5 s and
+    # alpha = 1e-6 the MPC lets the CP diverge beyond the horizon: standing, its first ZMP is
+    # only 0.70 x the CP error (closed loop unstable); with 2.5 s it is 1.18 x (stable)
+    horizon_samples: int = 125
+    w_jerk: float = 1e-6  # alpha, CoM-jerk weight [s^6/m^2] (published TOCABI Wieber MPC)
+    w_zmp: float = 1.0  # gamma, ZMP-tracking weight [1/m^2] (published TOCABI Wieber MPC)
+    # w_f, footstep-displacement weight [1/m^2]: equal to gamma, the ratio of the CP-MPC's
+    # w_step to its far CP weight (100 / 100)
+    w_step: float = 1.0
+    enable_footstep_adjustment: bool = True  # False: dF pinned to the plan in force
+    eps_abs: float = 1e-5  # OSQP absolute tolerance [-]
+    eps_rel: float = 1e-5  # OSQP relative tolerance [-]
+    max_iter: int = 10000  # OSQP iteration limit [-]
+
+    def validate(self, prefix: str = "zmp_mpc") -> None:
+        for name in ("w_jerk", "w_zmp", "w_step", "eps_abs", "eps_rel"):
+            require_positive(f"{prefix}.{name}", getattr(self, name))
+        require_in_range(f"{prefix}.max_iter", self.max_iter, 10, 10**6)
+        require_in_range(f"{prefix}.horizon_samples", self.horizon_samples, 2, 1000)
+
+
+def jerk_model(omega: float, ts: float, n: int):
+    """(A, B, Z_s (n, 2), Z_u (n, n)): Z = Z_s [c, c_dot] + Z_u [c_ddot_0, j_0 .. j_{n-2}]."""
+    a = np.array([[1.0, ts, ts * ts / 2.0], [0.0, 1.0, ts], [0.0, 0.0, 1.0]])
+    b = np.array([ts**3 / 6.0, ts * ts / 2.0, ts])
+    c = np.array([1.0, 0.0, -1.0 / omega**2])
+    ca = [c]
+    for _ in range(n):
+        ca.append(ca[-1] @ a)
+    z_s = np.array([row[:2] for row in ca[:n]])
+    z_u = np.zeros((n, n))
+    for k in range(n):
+        z_u[k, 0] = ca[k][2]
+        for i in range(k):
+            z_u[k, i + 1] = ca[k - 1 - i] @ b
+    return a, b, z_s, z_u
+
+
+class ZmpMpc:
+    """Numpy/MathematicalProgram core: ``solve(horizon, com, com_velocity)`` -> ``CpMpcPlan``.
+
+    ``n``, ``m`` and ``params.enable_footstep_adjustment`` are what ``CpMpc.zmp_constraint`` and
+    ``CpMpc.step_bounds`` read: those functions are called on this object, not copied."""
+
+    def __init__(
+        self,
+        *,
+        params: ZmpMpcParams,
+        horizon_samples: int,
+        sample_time: float,
+        com_height: float,
+        max_footsteps: int,
+    ):
+        params.validate()
+        require_in_range("horizon_samples", horizon_samples, 2, 1000)
+        require_positive("sample_time", sample_time, unit="s")
+        self.params = params
+        self.omega = natural_frequency(com_height)
+        self.n, self.m, self.ts = int(horizon_samples), int(max_footsteps), float(sample_time)
+        self.a, self.b, self.z_s, self.z_u = jerk_model(self.omega, self.ts, self.n)
+        u_of_z = np.linalg.inv(self.z_u)  # U = u_of_z (Z - Z_s s)
+        self.j_z = u_of_z[1:]  # J = J_z Z + J_s s
+        self.j_s = -(u_of_z @ self.z_s)[1:]
+        self._u_of_z = u_of_z
+        self.solver = OsqpSolver()
+        self.options = SolverOptions()
+        sid = self.solver.solver_id()
+        for name, value in (
+            ("eps_abs", params.eps_abs),
+            ("eps_rel", params.eps_rel),
+            ("max_iter", int(params.max_iter)),
+            ("polishing", 0),  # OSQP prints "polishing not needed" when nothing is active
+            ("warm_starting", 1),
+            ("verbose", 0),
+        ):
+            self.options.SetOption(sid, name, value)
+        self._axes = [self._build_axis() for _ in range(2)]
+
+    def _build_axis(self):
+        n, m = self.n, self.m
+        prog = MathematicalProgram()
+        z = prog.NewContinuousVariables(n + m, "z")
+        cost = prog.AddQuadraticCost(np.eye(n + m), np.zeros(n + m), z, is_convex=True)
+        a_p = np.vstack([np.hstack([np.eye(n), np.zeros((n, m))])] * 2)
+        zmp = prog.AddLinearConstraint(a_p, -np.ones(2 * n), np.ones(2 * n), z)
+        step = prog.AddBoundingBoxConstraint(np.zeros(m), np.zeros(m), z[n:])
+        return prog, z, cost, zmp, step
+
+    def cost(self, hz: MpcHorizon, state, axis: int):
+        """(Q, b) of the cost 0.5 z'Qz + b'z for one axis; ``state`` = (c, c_dot)."""
+        p = self.params
+        n = self.n
+        s_t = 0.5 * (hz.s_lower[:, :, axis] + hz.s_upper[:, :, axis])
+        z_ref = hz.p_ref[:, axis] - s_t @ hz.df_planned[:, axis]
+        js = self.j_s @ np.asarray(state, float)
+        q = np.zeros((n + self.m, n + self.m))
+        q[:n, :n] = p.w_jerk * self.j_z.T @ self.j_z + p.w_zmp * np.eye(n)
+        q[:n, n:] = -p.w_zmp * s_t
+        q[n:, :n] = -p.w_zmp * s_t.T
+        q[n:, n:] = p.w_zmp * s_t.T @ s_t + p.w_step * np.eye(self.m)
+        b = np.concatenate([p.w_jerk * self.j_z.T @ js - p.w_zmp * z_ref, p.w_zmp * s_t.T @ z_ref])
+        return 2.0 * q, 2.0 * b
+
+    def solve(self, hz: MpcHorizon, com, com_velocity, *, previous=None) -> CpMpcPlan:
+        """Solve both axes at hz.t0 from the measured CoM and CoM velocity (2,) each."""
+        com = np.asarray(com, float)
+        vel = np.asarray(com_velocity, float)
+        require_finite("com", com)
+        require_finite("com_velocity", vel)
+        n, m = self.n, self.m
+        if hz.s_lower.shape != (n, m, 2) or hz.p_ref.shape != (n, 2):
+            raise ValueError(
+                f"horizon has N = {hz.p_ref.shape[0]}, m = {hz.s_lower.shape[1]}: "
+                f"the ZMP-MPC was built for N = {n}, m = {m}"
+            )
+        df_lb, df_ub = CpMpc.step_bounds(self, hz)
+        guess = CpMpc._shifted(self, previous, hz)
+        zmp, df = np.zeros((n, 2)), np.zeros((m, 2))
+        times, cpu, ok = np.zeros(2), np.zeros(2), True
+        for axis, (prog, z, cost, zcon, scon) in enumerate(self._axes):
+            cost.evaluator().UpdateCoefficients(*self.cost(hz, (com[axis], vel[axis]), axis))
+            zcon.evaluator().UpdateCoefficients(*CpMpc.zmp_constraint(self, hz, axis))
+            scon.evaluator().set_bounds(df_lb[:, axis], df_ub[:, axis])
+            x0 = None if guess is None else np.concatenate([guess[0][:, axis], guess[1][:, axis]])
+            t_start, c_start = time.perf_counter(), time.thread_time()
+            result = self.solver.Solve(prog, x0, self.options)
+            times[axis] = time.perf_counter() - t_start
+            cpu[axis] = time.thread_time() - c_start
+            if result.is_success():
+                sol = result.GetSolution(z)
+                zmp[:, axis], df[:, axis] = sol[:n], sol[n:]
+            else:
+                ok = False
+                _log.warning(
+                    "ZMP-MPC axis %d at t = %.3f s: OSQP %s; keeping the previous plan, "
+                    "shifted by one sample",
+                    axis,
+                    hz.t0,
+                    result.get_solution_result(),
+                )
+        if not ok:
+            if guess is None:
+                zmp, df = np.clip(hz.p_ref, hz.zmp_lb, hz.zmp_ub), np.clip(0.0 * df, df_lb, df_ub)
+            else:
+                zmp, df = guess
+        states = self.predict(com, vel, zmp)
+        xi = states[:, 0] + states[:, 1] / self.omega
+        return CpMpcPlan(
+            t0=hz.t0,
+            zmp=zmp,
+            df=df,
+            xi=xi,
+            xi_T=self.cp_at(hz, states, zmp),
+            status=0.0 if ok else 1.0,
+            first_landing=hz.first_landing,
+            solve_time=times,
+            solve_cpu_time=cpu,
+        )
+
+    def predict(self, com, com_velocity, zmp) -> np.ndarray:
+        """States (N+1, 3, 2): x_0..x_N per axis from the ZMP plan (j_{N-1} = 0)."""
+        out = np.zeros((self.n + 1, 3, 2))
+        for axis in range(2):
+            s = np.array([com[axis], com_velocity[axis]])
+            u = self._u_of_z @ (zmp[:, axis] - self.z_s @ s)
+            x = np.array([s[0], s[1], u[0]])
+            out[0, :, axis] = x
+            jerks = np.append(u[1:], 0.0)
+            for k in range(self.n):
+                x = self.a @ x + self.b * jerks[k]
+                out[k + 1, :, axis] = x
+        return out
+
+    def jerks(self, com, com_velocity, zmp) -> np.ndarray:
+        """(N-1, 2) CoM jerks of a ZMP plan (J = J_z Z + J_s s)."""
+        s = np.vstack([com, com_velocity])  # (2, 2): rows c, c_dot; columns axes
+        return self.j_z @ zmp + self.j_s @ s
+
+    def cp_at(self, hz: MpcHorizon, states: np.ndarray, zmp: np.ndarray) -> np.ndarray:
+        """Predicted CP c + c_dot / omega at hz.t_ssp_end (xi_T): exact jerk integration from
+        the last sample before it (``zmp`` unused: kept for the CP-MPC's signature)."""
+        tau = max((hz.t_ssp_end - hz.t0) / self.ts, 0.0)
+        i = min(int(math.floor(tau)), self.n)
+        dt = (tau - i) * self.ts if i < self.n else 0.0
+        x = states[i]
+        jerk = (states[i + 1, 2] - x[2]) / self.ts if i < self.n else np.zeros(2)
+        c = x[0] + x[1] * dt + x[2] * dt**2 / 2.0 + jerk * dt**3 / 6.0
+        v = x[1] + x[2] * dt + jerk * dt**2 / 2.0
+        return c + v / self.omega
+
+
+class ZmpMpcController(LeafSystem):
+    """50 Hz ZMP-MPC. Inputs ``com`` (2), ``com_velocity`` (2), ``horizon`` (abstract
+    MpcHorizon). Outputs as ``CpMpcController``: ``desired_zmp`` (z_0), ``footstep_displacement``
+    (dF_1), ``cp_end_of_ssp`` (xi_T), ``mpc_status`` (0 solved, 1 fallback), ``plan``."""
+
+    def __init__(
+        self,
+        *,
+        params: ZmpMpcParams,
+        horizon_samples: int,
+        sample_time: float,
+        com_height: float,
+        max_footsteps: int,
+    ):
+        LeafSystem.__init__(self)
+        self.core = ZmpMpc(
+            params=params,
+            horizon_samples=horizon_samples,
+            sample_time=sample_time,
+            com_height=com_height,
+            max_footsteps=max_footsteps,
+        )
+        self.solve_log: list = []  # (t0, wall (2,), status, CPU (2,)) per solve
+        self._com_in = self.DeclareVectorInputPort("com", 2)
+        self._vel_in = self.DeclareVectorInputPort("com_velocity", 2)
+        self._hz_in = self.DeclareAbstractInputPort("horizon", AbstractValue.Make(object()))
+        self._state = self.DeclareAbstractState(AbstractValue.Make(CpMpcPlan()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(sample_time, 0.0, self._update)
+        deps = {self.all_state_ticket()}
+        for name, size, fn in [
+            ("desired_zmp", 2, lambda p: p.zmp[0] if p.zmp is not None else np.zeros(2)),
+            ("footstep_displacement", 2, lambda p: p.df[0] if p.df is not None else np.zeros(2)),
+            ("cp_end_of_ssp", 2, lambda p: p.xi_T),
+            ("mpc_status", 1, lambda p: [p.status]),
+        ]:
+            self.DeclareVectorOutputPort(
+                name, BasicVector(size), self._calc(fn), prerequisites_of_calc=deps
+            )
+        self.DeclareAbstractOutputPort(
+            "plan",
+            lambda: AbstractValue.Make(CpMpcPlan()),
+            self._calc_plan,
+            prerequisites_of_calc=deps,
+        )
+
+    def _calc(self, fn):
+        def calc(context, output):
+            output.SetFromVector(
+                np.asarray(fn(context.get_abstract_state(self._state).get_value()), dtype=float)
+            )
+
+        return calc
+
+    def _calc_plan(self, context, output):
+        output.set_value(context.get_abstract_state(self._state).get_value())
+
+    def _update(self, context, state):
+        previous = context.get_abstract_state(self._state).get_value()
+        plan = self.core.solve(
+            self._hz_in.Eval(context),
+            self._com_in.Eval(context),
+            self._vel_in.Eval(context),
+            previous=previous if previous.zmp is not None else None,
+        )
+        self.solve_log.append(
+            (plan.t0, plan.solve_time.copy(), plan.status, plan.solve_cpu_time.copy())
+        )
+        state.get_mutable_abstract_state(self._state).set_value(plan)
