@@ -23,8 +23,14 @@ from diagrams.sweep_backends import METHODS, LipmBackend, SyntheticBackend
 from diagrams.sweep_runner import SweepSpec, run_sweep
 
 DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "dp_lipm.yaml"
-# Methods the LIPM backend can run today (the others raise NotImplementedError).
-FIG3B_METHODS = ("proposed", "cpmpc_khadiv", "no_stepping")
+# The paper's four methods of Fig. 3(b) and the "no stepping" floor.
+FIG3B_METHODS = (
+    "proposed",
+    "cpmpc_khadiv",
+    "cp_feedback_khadiv",
+    "zmp_mpc_stepping",
+    "no_stepping",
+)
 SETTINGS = {
     # few directions, coarse bisection: minutes on 2 cores
     "quick": dict(directions=(0.0, 90.0, 180.0, 270.0), tolerance=10.0, low=5.0, high=125.0),
@@ -145,9 +151,15 @@ def main(argv=None) -> int:
     print("method".ljust(16) + "".join(c.name.rjust(14) for c in cases))
     for m in methods:
         print(m.ljust(16) + "".join(f"{areas[(m, c.name)]:14.0f}" for c in cases))
-    base = "cpmpc_khadiv" if args.figure == "3b" else "proposed"
-    top = "proposed" if args.figure == "3b" else "proposed_dsp"
-    if base in methods and top in methods:
+    # the paper's ratios: Fig. 3(b) proposed vs methods 2 and 4; Fig. 4(b) scaler on vs off
+    pairs = (
+        (("proposed", "cpmpc_khadiv"), ("proposed", "zmp_mpc_stepping"))
+        if args.figure == "3b"
+        else (("proposed_dsp", "proposed"),)
+    )
+    for top, base in pairs:
+        if base not in methods or top not in methods:
+            continue
         ratios = [
             100.0 * (areas[(top, c.name)] / areas[(base, c.name)] - 1.0)
             if areas[(base, c.name)] > 0

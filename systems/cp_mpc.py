@@ -256,6 +256,42 @@ class CpMpc:
         return (xi[i] - zmp[i]) * math.exp(self.omega * dt) + zmp[i]
 
 
+def declare_plan_state_and_outputs(system: LeafSystem, *, sample_time: float):
+    """Declares on ``system`` the sampled plan (abstract state holding a ``CpMpcPlan``, updated
+    by ``system._update`` every ``sample_time``) and the outputs every balance MPC shares:
+    ``desired_zmp`` (P_0), ``footstep_displacement`` (dF_1), ``cp_end_of_ssp`` (xi_T),
+    ``mpc_status`` and ``plan``. Returns the state index."""
+    state = system.DeclareAbstractState(AbstractValue.Make(CpMpcPlan()))
+    system.DeclarePeriodicUnrestrictedUpdateEvent(sample_time, 0.0, system._update)
+    deps = {system.all_state_ticket()}
+
+    def plan_of(context) -> CpMpcPlan:
+        return context.get_abstract_state(state).get_value()
+
+    def vector_calc(fn):
+        def calc(context, output):
+            output.SetFromVector(np.asarray(fn(plan_of(context)), dtype=float))
+
+        return calc
+
+    for name, size, fn in [
+        ("desired_zmp", 2, lambda p: p.zmp[0] if p.zmp is not None else np.zeros(2)),
+        ("footstep_displacement", 2, lambda p: p.df[0] if p.df is not None else np.zeros(2)),
+        ("cp_end_of_ssp", 2, lambda p: p.xi_T),
+        ("mpc_status", 1, lambda p: [p.status]),
+    ]:
+        system.DeclareVectorOutputPort(
+            name, BasicVector(size), vector_calc(fn), prerequisites_of_calc=deps
+        )
+    system.DeclareAbstractOutputPort(
+        "plan",
+        lambda: AbstractValue.Make(CpMpcPlan()),
+        lambda context, output: output.set_value(plan_of(context)),
+        prerequisites_of_calc=deps,
+    )
+    return state
+
+
 class CpMpcController(LeafSystem):
     """50 Hz CP-MPC. Inputs ``capture_point`` (2), ``horizon`` (abstract MpcHorizon from the
     pattern generator). Outputs ``desired_zmp`` (P_0), ``footstep_displacement`` (dF_1),
@@ -267,35 +303,7 @@ class CpMpcController(LeafSystem):
         self.solve_log: list = []  # (t0, solve_time (2,), status) per solve, for benchmarks
         self._cp_in = self.DeclareVectorInputPort("capture_point", 2)
         self._hz_in = self.DeclareAbstractInputPort("horizon", AbstractValue.Make(object()))
-        self._state = self.DeclareAbstractState(AbstractValue.Make(CpMpcPlan()))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(params.sample_time, 0.0, self._update)
-        deps = {self.all_state_ticket()}
-        for name, size, fn in [
-            ("desired_zmp", 2, lambda p: p.zmp[0] if p.zmp is not None else np.zeros(2)),
-            ("footstep_displacement", 2, lambda p: p.df[0] if p.df is not None else np.zeros(2)),
-            ("cp_end_of_ssp", 2, lambda p: p.xi_T),
-            ("mpc_status", 1, lambda p: [p.status]),
-        ]:
-            self.DeclareVectorOutputPort(
-                name, BasicVector(size), self._calc(fn), prerequisites_of_calc=deps
-            )
-        self.DeclareAbstractOutputPort(
-            "plan",
-            lambda: AbstractValue.Make(CpMpcPlan()),
-            self._calc_plan,
-            prerequisites_of_calc=deps,
-        )
-
-    def _calc(self, fn):
-        def calc(context, output):
-            output.SetFromVector(
-                np.asarray(fn(context.get_abstract_state(self._state).get_value()), dtype=float)
-            )
-
-        return calc
-
-    def _calc_plan(self, context, output):
-        output.set_value(context.get_abstract_state(self._state).get_value())
+        self._state = declare_plan_state_and_outputs(self, sample_time=params.sample_time)
 
     def _update(self, context, state):
         previous = context.get_abstract_state(self._state).get_value()

@@ -36,10 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from systems.capture_point import natural_frequency
-from systems.cp_mpc import CpMpc, CpMpcPlan
+from systems.cp_mpc import CpMpc, CpMpcPlan, declare_plan_state_and_outputs
 from systems.mpc_horizon import MpcHorizon
 from systems.validation import require_finite, require_in_range, require_positive
 
@@ -267,35 +267,7 @@ class ZmpMpcController(LeafSystem):
         self._com_in = self.DeclareVectorInputPort("com", 2)
         self._vel_in = self.DeclareVectorInputPort("com_velocity", 2)
         self._hz_in = self.DeclareAbstractInputPort("horizon", AbstractValue.Make(object()))
-        self._state = self.DeclareAbstractState(AbstractValue.Make(CpMpcPlan()))
-        self.DeclarePeriodicUnrestrictedUpdateEvent(sample_time, 0.0, self._update)
-        deps = {self.all_state_ticket()}
-        for name, size, fn in [
-            ("desired_zmp", 2, lambda p: p.zmp[0] if p.zmp is not None else np.zeros(2)),
-            ("footstep_displacement", 2, lambda p: p.df[0] if p.df is not None else np.zeros(2)),
-            ("cp_end_of_ssp", 2, lambda p: p.xi_T),
-            ("mpc_status", 1, lambda p: [p.status]),
-        ]:
-            self.DeclareVectorOutputPort(
-                name, BasicVector(size), self._calc(fn), prerequisites_of_calc=deps
-            )
-        self.DeclareAbstractOutputPort(
-            "plan",
-            lambda: AbstractValue.Make(CpMpcPlan()),
-            self._calc_plan,
-            prerequisites_of_calc=deps,
-        )
-
-    def _calc(self, fn):
-        def calc(context, output):
-            output.SetFromVector(
-                np.asarray(fn(context.get_abstract_state(self._state).get_value()), dtype=float)
-            )
-
-        return calc
-
-    def _calc_plan(self, context, output):
-        output.set_value(context.get_abstract_state(self._state).get_value())
+        self._state = declare_plan_state_and_outputs(self, sample_time=sample_time)
 
     def _update(self, context, state):
         previous = context.get_abstract_state(self._state).get_value()
