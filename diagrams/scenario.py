@@ -187,12 +187,12 @@ def check_fields(data, schema, prefix: str = "scenario") -> None:
             raise ValueError(f"{prefix} = {data!r}: must be an integer")
 
 
-def load_scenario(path_or_text: str | Path, *, joint_names=None) -> Scenario:
-    """Load and validate a Scenario from a YAML file path or YAML text.
+def load_typed_yaml(path_or_text: str | Path, schema):
+    """Read a ``schema`` dataclass tree from a YAML file path or YAML text (not validated).
 
-    ``joint_names`` (e.g. models.ACTUATED_JOINT_NAMES) enables the joint-name checks of gains
-    and pose overrides. A scenario file without ``name`` is named after the file stem.
-    """
+    Unknown fields are refused with their full path before ``yaml_load_typed`` parses the
+    text. A file without a ``name`` entry gets the file stem as its name. Shared by every
+    scenario loader (TOCABI station, whole-body walking)."""
     name_from_file = None
     if isinstance(path_or_text, Path) or (
         "\n" not in str(path_or_text) and str(path_or_text).endswith((".yaml", ".yml"))
@@ -208,14 +208,23 @@ def load_scenario(path_or_text: str | Path, *, joint_names=None) -> Scenario:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
         raise ValueError(f"scenario: invalid YAML: {err}") from err
-    if data is None:
-        data = {}
-    check_fields(data, Scenario)
+    data = data or {}
+    check_fields(data, schema)
     try:
-        scenario = yaml_load_typed(schema=Scenario, data=text) if data else Scenario()
+        result = yaml_load_typed(schema=schema, data=text) if data else schema()
     except (RuntimeError, TypeError, ValueError, AssertionError) as err:
         raise ValueError(f"scenario: {err}") from err
     if name_from_file is not None and "name" not in data:
-        scenario.name = name_from_file
+        result.name = name_from_file
+    return result
+
+
+def load_scenario(path_or_text: str | Path, *, joint_names=None) -> Scenario:
+    """Load and validate a Scenario from a YAML file path or YAML text.
+
+    ``joint_names`` (e.g. models.ACTUATED_JOINT_NAMES) enables the joint-name checks of gains
+    and pose overrides. A scenario file without ``name`` is named after the file stem.
+    """
+    scenario = load_typed_yaml(path_or_text, Scenario)
     scenario.validate(joint_names=joint_names)
     return scenario

@@ -28,11 +28,8 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-from pydrake.common.yaml import yaml_load_typed
-
 import models
-from diagrams.scenario import Scenario, _unwrap_optional, check_fields
+from diagrams.scenario import Scenario, _unwrap_optional, load_typed_yaml
 from systems.com_trajectory import ComTrajectoryParams
 from systems.cp_mpc import CpMpcParams
 from systems.dsp_scaler import DspScalerParams
@@ -160,29 +157,7 @@ def resolve_annotations(schema) -> None:
 
 def load_walking_scenario(path_or_text: "str | Path") -> "WalkingScenario":
     """Load and validate a WalkingScenario from a YAML file path or YAML text."""
-    name_from_file = None
-    if isinstance(path_or_text, Path) or (
-        "\n" not in str(path_or_text) and str(path_or_text).endswith((".yaml", ".yml"))
-    ):
-        path = Path(path_or_text)
-        if not path.is_file():
-            raise ValueError(f"scenario file {str(path)!r} does not exist")
-        text = path.read_text()
-        name_from_file = path.stem
-    else:
-        text = str(path_or_text)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ValueError(f"scenario: invalid YAML: {err}") from err
-    data = data or {}
-    check_fields(data, WalkingScenario)
     resolve_annotations(WalkingScenario)
-    try:
-        scenario = yaml_load_typed(schema=WalkingScenario, data=text) if data else WalkingScenario()
-    except (RuntimeError, TypeError, ValueError, AssertionError) as err:
-        raise ValueError(f"scenario: {err}") from err
-    if name_from_file is not None and "name" not in data:
-        scenario.name = name_from_file
+    scenario = load_typed_yaml(path_or_text, WalkingScenario)
     scenario.validate(joint_names=models.ACTUATED_JOINT_NAMES)
     return scenario
