@@ -10,8 +10,17 @@ T_ssp^opt from the stepping controller, eq. (7), changing during the swing.
   one, so that position and velocity stay continuous and the foot still lands on the new
   target, at zero velocity, at the new T_ssp. Changes with less than `retarget_lock_time`
   left are ignored (the stepping controller freezes 0.1 s before landing anyway).
-- z: cubic up to the apex at mid-SSP and cubic down to the ground (the published profile,
-  apex 0.055 m), as a function of a normalised phase s in [0, 1], s = t / T_ssp nominally.
+- z: cubic up to the apex and cubic down to the ground (the published profile, apex 0.055 m),
+  as a function of a normalised phase s in [0, 1], s = t / T_ssp nominally, run over
+  s in [0, touchdown_phase]: with touchdown_phase < 1 the height reference is on the ground,
+  at rest, for the last part of the SSP. x, y reach F_des at horizontal_phase T_ssp (at least
+  retarget_lock_time after a re-target) and hold. Both default to 1 (the published timing).
+  Measured (whole-body walk in place, 14 steps): the PD-driven leg lags its reference by
+  ~1-2 mm, so with the published timing the foot still hovers when the DSP begins and drifts
+  ~1 cm backwards before it is loaded (landing errors 17-22 mm); touchdown_phase 0.9 gives
+  <= 8 mm, but then the paper's Fig. 3(a) push (225 N) is no longer survived (nor with
+  0.95, with horizontal_phase 0.9 or 0.95, or with the foot pressed 3-6 mm into the ground),
+  so the defaults stay at the published timing.
   On a change of T_ssp the phase is re-timed from its current value and rate:
   s(t0 + tau) = s0 + sd0 tau + c tau^2 with s(T_ssp) = 1, so z and zdot stay continuous and
   the foot lands at T_ssp with zero vertical velocity. If that quadratic would not be
@@ -58,6 +67,13 @@ class SwingFootParams:
     """Parameters of the swing-foot trajectory."""
 
     apex_height: float = 0.06  # m, swing apex above the higher of lift-off/landing (pub. 0.055)
+    # -, phase s of the swing at which the height reference reaches the ground (zero vertical
+    # velocity), 1 = at T_ssp (published); < 1 gives the lagging leg time to touch down and load
+    # the foot before the DSP begins (see the module docstring for what it does and costs)
+    touchdown_phase: float = 1.0
+    # -, fraction of T_ssp at which x, y reach F_des (zero velocity; held from there), 1 = at
+    # T_ssp; <= touchdown_phase, so the foot does not touch down while it still moves sideways
+    horizontal_phase: float = 1.0
     stance_z: float = 0.0  # m, z of the foot reference point when the foot is on the ground
     foot_yaw: float = 0.0  # rad, yaw of both feet (held)
     control_period: float = 0.0005  # s, period of the state update (2 kHz control loop)
@@ -69,6 +85,10 @@ class SwingFootParams:
 
     def validate(self, prefix: str = "swing_foot") -> None:
         require_in_range(f"{prefix}.apex_height", self.apex_height, 0.02, 0.15, unit="m")
+        require_in_range(f"{prefix}.touchdown_phase", self.touchdown_phase, 0.5, 1.0)
+        require_in_range(
+            f"{prefix}.horizontal_phase", self.horizontal_phase, 0.5, self.touchdown_phase
+        )
         require_in_range(f"{prefix}.stance_z", self.stance_z, 0.0, 0.5, unit="m")
         require_in_range(f"{prefix}.foot_yaw", self.foot_yaw, -np.pi, np.pi, unit="rad")
         require_in_range(f"{prefix}.control_period", self.control_period, 1e-5, 0.01, unit="s")
@@ -221,7 +241,7 @@ class SwingFootCore:
         t_c = min(max(t, x[_I.T0]), x[_I.T])
         if changed and x[_I.T] - t_c > lock:
             pos, vel, _ = cubic_hermite(
-                x[_I.P0], x[_I.V0], x[_I.TARGET], np.zeros(2), x[_I.T0], x[_I.T], t_c
+                x[_I.P0], x[_I.V0], x[_I.TARGET], np.zeros(2), x[_I.T0], self._xy_end(x), t_c
             )
             s, sd, _ = self._phase(x, t_c)
             x[_I.T0], x[_I.P0], x[_I.V0], x[_I.S0] = t_c, pos, vel, s
@@ -232,6 +252,20 @@ class SwingFootCore:
             remaining = x[_I.T] - t_c
             x[_I.SD0] = sd if sd <= 2.0 * (1.0 - s) / remaining else (1.0 - s) / remaining
         return x
+
+    def _xy_end(self, x) -> float:
+        """End time of the x, y segment: horizontal_phase T_ssp, but at least
+        retarget_lock_time after the segment's start (and at most T_ssp)."""
+        p = self.params
+        return min(max(p.horizontal_phase * x[_I.T], x[_I.T0] + p.retarget_lock_time), x[_I.T])
+
+    def _height(self, x, s):
+        """z, dz/ds, d2z/ds2 at phase s: the height profile run over s in [0, touchdown_phase]
+        (on the ground, at rest, from there to s = 1)."""
+        p = self.params
+        f = p.touchdown_phase
+        z, dz, d2z = height_profile(min(s / f, 1.0), x[_I.LIFT][2], p.stance_z, p.apex_height)
+        return z, dz / f, d2z / (f * f)
 
     @staticmethod
     def _phase(x, t):
@@ -258,13 +292,14 @@ class SwingFootCore:
         out[3] = out[13] = p.foot_yaw
         if x[_I.ACTIVE] > 0.5:
             t = min(max(float(t_in_phase), x[_I.T0]), x[_I.T])
+            t_xy = self._xy_end(x)
             pos, vel, acc = cubic_hermite(
-                x[_I.P0], x[_I.V0], x[_I.TARGET], np.zeros(2), x[_I.T0], x[_I.T], t
+                x[_I.P0], x[_I.V0], x[_I.TARGET], np.zeros(2), x[_I.T0], t_xy, t
             )
-            if t >= x[_I.T]:
+            if t >= t_xy:
                 vel, acc = np.zeros(2), np.zeros(2)
             s, sd, sdd = self._phase(x, t)
-            z, dz, d2z = height_profile(s, x[_I.LIFT][2], p.stance_z, p.apex_height)
+            z, dz, d2z = self._height(x, s)
             o = 10 if x[_I.RIGHT] > 0.5 else 0
             out[o : o + 3] = [pos[0], pos[1], z]
             out[o + 4 : o + 7] = [vel[0], vel[1], dz * sd]

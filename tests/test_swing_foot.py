@@ -33,7 +33,8 @@ def run_swing(core, schedule, n_end):
 
 
 def test_nominal_swing_end_points_and_apex():
-    p = SwingFootParams(apex_height=0.06)
+    # the published timing: height profile and x, y both over the whole SSP
+    p = SwingFootParams(apex_height=0.06, touchdown_phase=1.0, horizontal_phase=1.0)
     core = SwingFootCore(params=p)
     target, T = np.array([0.08, -0.14]), 0.6
     ts, _, ev = run_swing(core, lambda t: (target, T), int(round(T / DT)))
@@ -55,6 +56,28 @@ def test_nominal_swing_end_points_and_apex():
     # The support (left) foot does not move.
     np.testing.assert_allclose(ev[:, 0:3], np.tile([*LEFT0, 0.0], (len(ts), 1)), atol=0)
     np.testing.assert_allclose(ev[:, 4:10], 0.0, atol=0)
+
+
+def test_early_horizontal_stop_then_vertical_descent_to_rest():
+    """horizontal_phase 0.85, touchdown_phase 0.9: x, y reach F_des at 0.85 T at rest and
+    hold; z peaks at 0.45 T, comes down vertically and is on the ground at rest from 0.9 T
+    to T (the lagging leg touches down before the DSP, not while moving sideways)."""
+    f_xy, f_z, T, target = 0.85, 0.9, 0.6, np.array([0.06, -0.15])
+    p = SwingFootParams(apex_height=0.06, touchdown_phase=f_z, horizontal_phase=f_xy)
+    ts, _, ev = run_swing(SwingFootCore(params=p), lambda t: (target, T), int(round(T / DT)))
+    pos, vel = ev[:, 10:13], ev[:, 14:17]
+    i_xy, i_apex, i_z = (int(round(f * T / DT)) for f in (f_xy, f_z / 2, f_z))
+    assert np.linalg.norm(pos[i_xy - 20, :2] - target) > 1e-5  # 10 ms before: not there yet
+    np.testing.assert_allclose(pos[i_xy:, :2], np.tile(target, (len(ts) - i_xy, 1)), atol=1e-12)
+    np.testing.assert_allclose(vel[i_xy:, :2], 0.0, atol=1e-9)
+    assert pos[i_xy, 2] > 1e-3  # still in the air when the horizontal motion stops
+    assert pos[i_apex, 2] == pytest.approx(0.06, abs=1e-12)
+    assert np.argmax(pos[:, 2]) == i_apex
+    assert pos[i_z - 20, 2] > 1e-5
+    np.testing.assert_allclose(pos[i_z:, 2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(vel[i_z:, 2], 0.0, atol=1e-9)
+    fd = (pos[2:] - pos[:-2]) / (2 * DT)  # the velocities are the derivative of position
+    np.testing.assert_allclose(fd, vel[1:-1], atol=3e-3)
 
 
 def test_velocity_output_is_the_derivative_of_position():

@@ -71,8 +71,10 @@ def test_walks_in_place_and_lands_on_the_plan(walk, full_run):
     n = 14 if full_run else 4
     assert len(summary["landings"]) == n
     for r in summary["landings"]:
-        # the issue asks for 1 cm; measured up to ~1.8 cm (the swing foot overshoots its
-        # stopped reference by ~1.5 cm before it touches down): 2.5 cm guards what we have
+        # the issue asks for 1 cm; measured 5-22 mm on the 14-step walk: the PD-lagging foot
+        # still hovers 1-3 mm when the DSP begins and drifts ~1 cm back before it is loaded.
+        # swing_foot.touchdown_phase 0.9 gives <= 8 mm but loses the Fig. 3(a) push (see
+        # systems/swing_foot.py), so 2.5 cm guards what we have
         assert r["position_error"] < 0.025, r
         assert r["orientation_error"] < 0.02, r  # flat and straight to 0.02 rad
         assert abs(r["height"]) < 0.005, r  # on the ground
