@@ -354,7 +354,17 @@ class SyntheticBackend(SimulatorBackend):
     def __init__(self, *, base=60.0, scales=None, delay=0.0, fail_after=None, push_duration=0.2):
         super().__init__()
         self.base = float(base)
-        self.scales = dict(scales or {"proposed": 1.0, "cpmpc_khadiv": 0.9, "no_stepping": 0.6})
+        self.scales = dict(
+            scales
+            or {
+                "proposed": 1.0,
+                "proposed_dsp": 1.05,
+                "cpmpc_khadiv": 0.9,
+                "cp_feedback_khadiv": 0.8,
+                "zmp_mpc_stepping": 0.7,
+                "no_stepping": 0.6,
+            }
+        )
         self.delay = float(delay)
         self.fail_after = fail_after
         self.push_duration = float(push_duration)

@@ -220,10 +220,12 @@ def test_example_cli_writes_csvs_and_plot(tmp_path, capsys):
     assert main(argv + ["--directions", "0,90,180,270"]) == 0  # resumed to the end
     text = capsys.readouterr().out
     assert "5 replayed" in text and "proposed / cpmpc_khadiv" in text
+    assert "proposed / zmp_mpc_stepping" in text
     assert out.with_suffix(".png").stat().st_size > 10_000
     with open(tmp_path / "dp_polygons.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 3 * 3 * 4  # methods x cases x directions
+    methods = runpy.run_path(str(script), run_name="cli")["FIG3B_METHODS"]
+    assert len(rows) == len(methods) * 3 * 4  # methods x cases x directions
     assert all(r["status"] == "bracketed" for r in rows)
 
 
