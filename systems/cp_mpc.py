@@ -186,40 +186,16 @@ class CpMpc:
             else (hz.p_ref_prev)
         )
         df_lb, df_ub = self.step_bounds(hz)
-        zmp = np.zeros((n, 2))
-        df = np.zeros((m, 2))
-        times = np.zeros(2)
-        cpu = np.zeros(2)
-        ok = True
-        guess = self._shifted(previous, hz)
-        for axis, (prog, z, cost, zcon, scon) in enumerate(self._axes):
-            cost.evaluator().UpdateCoefficients(
-                self.hessian, self.linear_cost(hz, cp[axis], p_last[axis], axis)
-            )
-            zcon.evaluator().UpdateCoefficients(*self.zmp_constraint(hz, axis))
-            scon.evaluator().set_bounds(df_lb[:, axis], df_ub[:, axis])
-            x0 = None if guess is None else np.concatenate([guess[0][:, axis], guess[1][:, axis]])
-            t_start, c_start = time.perf_counter(), time.thread_time()
-            result = self.solver.Solve(prog, x0, self.options)
-            times[axis] = time.perf_counter() - t_start
-            cpu[axis] = time.thread_time() - c_start
-            if result.is_success():
-                sol = result.GetSolution(z)
-                zmp[:, axis], df[:, axis] = sol[:n], sol[n:]
-            else:
-                ok = False
-                _log.warning(
-                    "CP-MPC axis %d at t = %.3f s: OSQP %s; keeping the previous plan, "
-                    "shifted by one sample",
-                    axis,
-                    hz.t0,
-                    result.get_solution_result(),
-                )
-        if not ok:
-            if guess is None:
-                zmp, df = np.clip(hz.p_ref, hz.zmp_lb, hz.zmp_ub), np.clip(0.0 * df, df_lb, df_ub)
-            else:
-                zmp, df = guess
+        zmp, df, times, cpu, ok = solve_axes(
+            self,
+            hz,
+            costs=[self.linear_cost(hz, cp[axis], p_last[axis], axis) for axis in range(2)],
+            hessians=[self.hessian, self.hessian],
+            df_bounds=(df_lb, df_ub),
+            guess=self._shifted(previous, hz),
+            label="CP-MPC",
+            log=_log,
+        )
         plan = self._plan(hz, cp, zmp, df, 0.0 if ok else 1.0, times)
         plan.solve_cpu_time = cpu
         return plan
@@ -254,6 +230,47 @@ class CpMpc:
         i = min(int(math.floor(tau)), self.n - 1)
         dt = (tau - i) * hz.sample_time
         return (xi[i] - zmp[i]) * math.exp(self.omega * dt) + zmp[i]
+
+
+def solve_axes(mpc, hz: MpcHorizon, *, hessians, costs, df_bounds, guess, label, log):
+    """Shared solve loop of the balance MPCs (CP-MPC, ZMP-MPC): per axis, update the cost,
+    the ZMP constraint A_p = [I_N, -S_f] and the dF bounds of the program built once, then solve
+    it with OSQP warm-started from ``guess`` (the previous plan shifted). If either axis fails,
+    both fall back to ``guess`` (or the clipped reference when there is none) and a warning is
+    logged. ``mpc`` has ``_axes``, ``solver``, ``options``, ``n``, ``m``. Returns (zmp (N, 2),
+    dF (m, 2), wall times (2,), CPU times (2,), ok)."""
+    n, m = mpc.n, mpc.m
+    df_lb, df_ub = df_bounds
+    zmp, df = np.zeros((n, 2)), np.zeros((m, 2))
+    times, cpu, ok = np.zeros(2), np.zeros(2), True
+    for axis, (prog, z, cost, zcon, scon) in enumerate(mpc._axes):
+        cost.evaluator().UpdateCoefficients(hessians[axis], costs[axis])
+        zcon.evaluator().UpdateCoefficients(*CpMpc.zmp_constraint(mpc, hz, axis))
+        scon.evaluator().set_bounds(df_lb[:, axis], df_ub[:, axis])
+        x0 = None if guess is None else np.concatenate([guess[0][:, axis], guess[1][:, axis]])
+        t_start, c_start = time.perf_counter(), time.thread_time()
+        result = mpc.solver.Solve(prog, x0, mpc.options)
+        times[axis] = time.perf_counter() - t_start
+        cpu[axis] = time.thread_time() - c_start
+        if result.is_success():
+            sol = result.GetSolution(z)
+            zmp[:, axis], df[:, axis] = sol[:n], sol[n:]
+        else:
+            ok = False
+            log.warning(
+                "%s axis %d at t = %.3f s: OSQP %s; keeping the previous plan, "
+                "shifted by one sample",
+                label,
+                axis,
+                hz.t0,
+                result.get_solution_result(),
+            )
+    if not ok:
+        if guess is None:
+            zmp, df = np.clip(hz.p_ref, hz.zmp_lb, hz.zmp_ub), np.clip(0.0 * df, df_lb, df_ub)
+        else:
+            zmp, df = guess
+    return zmp, df, times, cpu, ok
 
 
 def declare_plan_state_and_outputs(system: LeafSystem, *, sample_time: float):

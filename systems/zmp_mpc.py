@@ -30,7 +30,6 @@ of the current SSP (exact jerk integration from the sample before it), status.
 
 import logging
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,7 +38,7 @@ from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 from pydrake.systems.framework import LeafSystem
 
 from systems.capture_point import natural_frequency
-from systems.cp_mpc import CpMpc, CpMpcPlan, declare_plan_state_and_outputs
+from systems.cp_mpc import CpMpc, CpMpcPlan, declare_plan_state_and_outputs, solve_axes
 from systems.mpc_horizon import MpcHorizon
 from systems.validation import require_finite, require_in_range, require_positive
 
@@ -166,35 +165,17 @@ class ZmpMpc:
                 f"the ZMP-MPC was built for N = {n}, m = {m}"
             )
         df_lb, df_ub = CpMpc.step_bounds(self, hz)
-        guess = CpMpc._shifted(self, previous, hz)
-        zmp, df = np.zeros((n, 2)), np.zeros((m, 2))
-        times, cpu, ok = np.zeros(2), np.zeros(2), True
-        for axis, (prog, z, cost, zcon, scon) in enumerate(self._axes):
-            cost.evaluator().UpdateCoefficients(*self.cost(hz, (com[axis], vel[axis]), axis))
-            zcon.evaluator().UpdateCoefficients(*CpMpc.zmp_constraint(self, hz, axis))
-            scon.evaluator().set_bounds(df_lb[:, axis], df_ub[:, axis])
-            x0 = None if guess is None else np.concatenate([guess[0][:, axis], guess[1][:, axis]])
-            t_start, c_start = time.perf_counter(), time.thread_time()
-            result = self.solver.Solve(prog, x0, self.options)
-            times[axis] = time.perf_counter() - t_start
-            cpu[axis] = time.thread_time() - c_start
-            if result.is_success():
-                sol = result.GetSolution(z)
-                zmp[:, axis], df[:, axis] = sol[:n], sol[n:]
-            else:
-                ok = False
-                _log.warning(
-                    "ZMP-MPC axis %d at t = %.3f s: OSQP %s; keeping the previous plan, "
-                    "shifted by one sample",
-                    axis,
-                    hz.t0,
-                    result.get_solution_result(),
-                )
-        if not ok:
-            if guess is None:
-                zmp, df = np.clip(hz.p_ref, hz.zmp_lb, hz.zmp_ub), np.clip(0.0 * df, df_lb, df_ub)
-            else:
-                zmp, df = guess
+        cost_terms = [self.cost(hz, (com[axis], vel[axis]), axis) for axis in range(2)]
+        zmp, df, times, cpu, ok = solve_axes(
+            self,
+            hz,
+            hessians=[q for q, _ in cost_terms],
+            costs=[b for _, b in cost_terms],
+            df_bounds=(df_lb, df_ub),
+            guess=CpMpc._shifted(self, previous, hz),
+            label="ZMP-MPC",
+            log=_log,
+        )
         states = self.predict(com, vel, zmp)
         xi = states[:, 0] + states[:, 1] / self.omega
         return CpMpcPlan(
