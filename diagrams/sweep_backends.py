@@ -155,7 +155,37 @@ class LipmSnapshot:
     fell_before_push: bool
 
 
-class LipmBackend(SimulatorBackend):
+class ScenarioBackend(SimulatorBackend):
+    """A backend around one scenario dataclass tree: the scenario is given or loaded from a
+    path, copied and stripped of its pushes (each trial adds its own); its hash names the CSV
+    cache; ``_push`` makes a trial's push (impulse / push_duration, timed by the case)."""
+
+    def _init_scenario(self, scenario, scenario_path, *, loader, default, push_duration):
+        if scenario is not None and scenario_path is not None:
+            raise ValueError(f"{type(self).__name__}: give scenario or scenario_path, not both")
+        if scenario_path is not None:
+            scenario = loader(str(scenario_path))
+        self.scenario = copy.deepcopy(scenario) if scenario is not None else default()
+        self.scenario.pushes = []
+        if not push_duration > 0:
+            raise ValueError(f"push_duration = {push_duration!r}: must be > 0 s")
+        self.push_duration = float(push_duration)
+
+    def cache_key(self) -> str:
+        text = repr(dataclasses.asdict(self.scenario)) + repr(self.push_duration)
+        return f"{self.name}:" + hashlib.sha1(text.encode()).hexdigest()
+
+    def _push(self, case: SweepCase, direction_deg: float, impulse: float) -> Push:
+        return Push(
+            magnitude=float(impulse) / self.push_duration,
+            direction_deg=float(direction_deg),
+            duration=self.push_duration,
+            ssp_index=int(case.ssp_index),
+            fraction_left=float(case.fraction_left),
+        )
+
+
+class LipmBackend(ScenarioBackend):
     """Trials on the LIPM walking diagram (diagrams.lipm_walking).
 
     Survived: the LIPM fall criterion of ``simulate_lipm`` (CP never more than
@@ -180,29 +210,14 @@ class LipmBackend(SimulatorBackend):
         super().__init__()
         from diagrams.lipm_walking import LipmScenario, load_lipm_scenario
 
-        if scenario is not None and scenario_path is not None:
-            raise ValueError("LipmBackend: give scenario or scenario_path, not both")
-        if scenario_path is not None:
-            scenario = load_lipm_scenario(str(scenario_path))
-        self.scenario = copy.deepcopy(scenario) if scenario is not None else LipmScenario()
-        self.scenario.pushes = []
-        self.scenario.validate()
-        if not push_duration > 0:
-            raise ValueError(f"push_duration = {push_duration!r}: must be > 0 s")
-        self.push_duration = float(push_duration)
-
-    def cache_key(self) -> str:
-        text = repr(dataclasses.asdict(self.scenario)) + repr(self.push_duration)
-        return "lipm:" + hashlib.sha1(text.encode()).hexdigest()
-
-    def _push(self, case: SweepCase, direction_deg: float, impulse: float) -> Push:
-        return Push(
-            magnitude=float(impulse) / self.push_duration,
-            direction_deg=float(direction_deg),
-            duration=self.push_duration,
-            ssp_index=int(case.ssp_index),
-            fraction_left=float(case.fraction_left),
+        self._init_scenario(
+            scenario,
+            scenario_path,
+            loader=load_lipm_scenario,
+            default=LipmScenario,
+            push_duration=push_duration,
         )
+        self.scenario.validate()
 
     def _simulator(self, scenario, summary: dict | None):
         """(simulator, diagram, fell flag dict) with the LIPM fall monitor installed."""

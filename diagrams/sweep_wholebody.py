@@ -25,17 +25,14 @@ the same ``mpc``, ``stepping``, ``dsp_scaler`` and ``gait`` sub-configs.
 from __future__ import annotations
 
 import copy
-import dataclasses
-import hashlib
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from diagrams.disturbance_polygon import SweepCase
-from diagrams.sweep_backends import apply_case, apply_method
-from diagrams.sweep_runner import SimulatorBackend, TrialResult
-from systems.push import Push
+from diagrams.sweep_backends import ScenarioBackend, apply_case, apply_method
+from diagrams.sweep_runner import TrialResult
 
 
 def set_pushes(push_system, pushes) -> None:
@@ -65,7 +62,7 @@ class WholeBodySnapshot:
     simulator: object = None  # Simulator of ``sim``
 
 
-class WholeBodyBackend(SimulatorBackend):
+class WholeBodyBackend(ScenarioBackend):
     """Trials on the whole-body walking diagram (diagrams.walking)."""
 
     name = "wholebody"
@@ -75,33 +72,18 @@ class WholeBodyBackend(SimulatorBackend):
         super().__init__()
         from diagrams.walking_scenario import WalkingScenario, load_walking_scenario
 
-        if scenario is not None and scenario_path is not None:
-            raise ValueError("WholeBodyBackend: give scenario or scenario_path, not both")
-        if scenario_path is not None:
-            scenario = load_walking_scenario(str(scenario_path))
-        self.scenario = copy.deepcopy(scenario) if scenario is not None else WalkingScenario()
-        self.scenario.pushes = []
+        self._init_scenario(
+            scenario,
+            scenario_path,
+            loader=load_walking_scenario,
+            default=WalkingScenario,
+            push_duration=push_duration,
+        )
         self.scenario.visualization.enabled = False  # no Meshcat in sweep workers
         self.scenario.simulation.realtime_rate = 0.0
-        if not push_duration > 0:
-            raise ValueError(f"push_duration = {push_duration!r}: must be > 0 s")
-        self.push_duration = float(push_duration)
-
-    def cache_key(self) -> str:
-        text = repr(dataclasses.asdict(self.scenario)) + repr(self.push_duration)
-        return "wholebody:" + hashlib.sha1(text.encode()).hexdigest()
 
     def check_method(self, method: str) -> None:
         apply_method(self.scenario, method)
-
-    def _push(self, case: SweepCase, direction_deg: float, impulse: float) -> Push:
-        return Push(
-            magnitude=float(impulse) / self.push_duration,
-            direction_deg=float(direction_deg),
-            duration=self.push_duration,
-            ssp_index=int(case.ssp_index),
-            fraction_left=float(case.fraction_left),
-        )
 
     def _scenario_for(self, method: str, case: SweepCase):
         return apply_case(apply_method(self.scenario, method), case)
