@@ -45,23 +45,9 @@ from systems.validation import require_choice, require_in_range, require_positiv
 from systems.zmp_mpc import ZmpMpcController, ZmpMpcParams
 
 # CoM height [m] above the sole in the walking-ready pose: forward kinematics of
-# models/tocabi.urdf standing on both feet (``walking_ready_com_height()``, 0.8863 m; a test
+# models/tocabi.urdf standing on both feet (``models.walking_ready_com_height()``, 0.8863 m; a test
 # keeps the two in agreement). A constant because the FK costs about 1 s per call.
 WALKING_READY_COM_HEIGHT = 0.886
-
-
-def walking_ready_com_height() -> float:
-    """CoM height [m] of the TOCABI model standing in the walking-ready pose (FK)."""
-    from pydrake.multibody.plant import MultibodyPlant
-
-    import models
-
-    plant = MultibodyPlant(0.0)
-    instance = models.add_tocabi(plant)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    models.standing_initial_state(plant, context, instance)
-    return float(plant.CalcCenterOfMassPositionInWorld(context)[2])
 
 
 # method -> balance-controller block (the method names of diagrams.sweep_backends)

@@ -90,22 +90,10 @@ def log_key(system_name: str, port: str) -> str:
     return RENAMED.get((system_name, port), port)
 
 
-def walking_ready_com_height() -> float:
-    """CoM height [m] above the soles of the model standing in the walking-ready pose."""
-    from pydrake.multibody.plant import MultibodyPlant
-
-    plant = MultibodyPlant(0.0)
-    instance = models.add_tocabi(plant)
-    plant.Finalize()
-    ctx = plant.CreateDefaultContext()
-    models.standing_initial_state(plant, ctx, instance)
-    return float(plant.CalcCenterOfMassPositionInWorld(ctx)[2])
-
-
 def resolved_blocks(scenario: WalkingScenario) -> WalkingScenario:
     """A copy of ``scenario`` with the one LIPM height written into every block that uses it."""
     s = copy.deepcopy(scenario)
-    zc = s.lipm_height if s.lipm_height is not None else walking_ready_com_height()
+    zc = s.lipm_height if s.lipm_height is not None else models.walking_ready_com_height()
     s.lipm_height = zc
     s.state_estimator.com_height = zc
     s.com_trajectory.com_height = zc

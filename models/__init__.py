@@ -216,3 +216,16 @@ def standing_initial_state(
         )
     plant.SetFreeBodyPose(plant_context, pelvis, RigidTransform(offset))
     return float(offset[2])
+
+
+def walking_ready_com_height() -> float:
+    """CoM height [m] above the soles of the model standing in the walking-ready pose (FK on a
+    private plant; about 1 s, so callers that need it often keep the value)."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    instance = add_tocabi(plant)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    standing_initial_state(plant, context, instance)
+    return float(plant.CalcCenterOfMassPositionInWorld(context)[2])

@@ -11,8 +11,8 @@ from diagrams.lipm_walking import (
     LipmScenario,
     load_lipm_scenario,
     simulate_lipm,
-    walking_ready_com_height,
 )
+from models import walking_ready_com_height
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 
