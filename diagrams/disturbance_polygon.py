@@ -283,6 +283,7 @@ class SweepOutcome:
     searches: dict
     trials_run: int = 0
     trials_replayed: int = 0
+    rows_stale: int = 0  # CSV rows not replayed: other code or configuration
     wall_time: float = 0.0
 
     @property

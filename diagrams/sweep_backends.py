@@ -389,6 +389,9 @@ class SyntheticBackend(SimulatorBackend):
     def cache_key(self) -> str:
         return f"synthetic:{self.base}:{sorted(self.scales.items())}:{self.delay}:{self.fail_after}"
 
+    def result_fingerprint(self) -> str:
+        return f"synthetic:{self.base}:{sorted(self.scales.items())}"  # delay, kill: no effect
+
     def threshold(self, method: str, case: SweepCase, direction_deg: float) -> float:
         th = math.radians(direction_deg - 90.0)
         p = case.fraction_left

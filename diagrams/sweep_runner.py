@@ -12,8 +12,13 @@ searches run side by side, one trial in flight per search, on
 
 Every finished trial is appended to the CSV at once (and flushed). On start the CSV is read
 and its rows are replayed into the searches, so an interrupted sweep resumes where it stopped
-and runs only the missing trials. A tqdm bar shows trials done, the upper bound on the total
-(it shrinks as searches end early) and the ETA.
+and runs only the missing trials. Each row carries a ``fingerprint``: a hash of the backend's
+configuration (``result_fingerprint()``: its scenario) and of the project's code (every
+``.py`` of systems/, diagrams/, models/ and the robot model files, :func:`code_version`). Only
+rows with the current fingerprint are replayed, so after a change of code or scenario the
+trials are run again (the stale rows stay in the file, and are counted in the outcome). A
+tqdm bar shows trials done, the upper bound on the total (it shrinks as searches end early)
+and the ETA.
 
 Trials come from a *simulator backend* (:class:`SimulatorBackend`): ``prepare_case(method,
 case) -> snapshot`` simulates the walk up to the push once, ``run_trial_from(snapshot,
@@ -26,6 +31,8 @@ from __future__ import annotations
 
 import concurrent.futures
 import csv
+import functools
+import hashlib
 import sys
 import time
 from abc import ABC, abstractmethod
@@ -44,6 +51,7 @@ from systems.validation import require_choice, require_positive
 EXECUTORS = ("process", "dask", "serial")
 BASE_FIELDS = (
     "backend",
+    "fingerprint",
     "method",
     "case",
     "ssp_index",
@@ -84,6 +92,11 @@ class SimulatorBackend(ABC):
     def cache_key(self) -> str:
         """Identifies the configuration (two backends with equal keys give equal results)."""
 
+    def result_fingerprint(self) -> str:
+        """What decides the results (default: ``cache_key()``); with :func:`code_version` it
+        makes the CSV rows' fingerprint. Override to leave out what does not change outcomes."""
+        return self.cache_key()
+
     @abstractmethod
     def prepare_case(self, method: str, case: SweepCase):
         """Simulate the walk of (method, case) up to the push; return a snapshot."""
@@ -114,6 +127,27 @@ class SimulatorBackend(ABC):
 
 
 _WORKER_BACKENDS: dict[str, SimulatorBackend] = {}
+_PROJECT_ROOT = Path(__file__).resolve().parents[1]
+_CODE_DIRS = ("systems", "diagrams", "models")
+_CODE_SUFFIXES = (".py", ".urdf", ".sdf", ".yaml")
+
+
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """sha1 of every code and model file under systems/, diagrams/, models/ (sorted by path)."""
+    h = hashlib.sha1()
+    for d in _CODE_DIRS:
+        for path in sorted((_PROJECT_ROOT / d).rglob("*")):
+            if path.suffix in _CODE_SUFFIXES and path.is_file():
+                h.update(str(path.relative_to(_PROJECT_ROOT)).encode())
+                h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def sweep_fingerprint(backend: SimulatorBackend) -> str:
+    """The CSV rows' fingerprint: configuration and code (16 hex digits)."""
+    text = backend.result_fingerprint() + "|" + code_version()
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
 def _trial_task(backend: SimulatorBackend, method, case, direction_deg, impulse):
@@ -148,8 +182,9 @@ def _row_key(backend_name, method, case_cols: dict, direction, impulse) -> tuple
     )
 
 
-def read_results(csv_path) -> dict[tuple, bool]:
-    """Stored outcomes of a CSV: key (backend, method, case..., direction, impulse) -> survived."""
+def read_results(csv_path, fingerprint: str | None = None, stale: list | None = None):
+    """Stored outcomes of a CSV: key (backend, method, case..., direction, impulse) -> survived.
+    With ``fingerprint``, rows of another fingerprint are skipped (appended to ``stale``)."""
     path = Path(csv_path)
     known: dict[tuple, bool] = {}
     if not path.is_file() or path.stat().st_size == 0:
@@ -158,6 +193,10 @@ def read_results(csv_path) -> dict[tuple, bool]:
         for row in csv.DictReader(f):
             if None in row.values() or row["survived"] not in ("0", "1"):
                 continue  # a row cut short by a kill: the trial is run again
+            if fingerprint is not None and row.get("fingerprint") != fingerprint:
+                if stale is not None:
+                    stale.append(row)
+                continue  # other code or configuration: run again
             try:
                 key = _row_key(
                     row["backend"],
@@ -181,7 +220,15 @@ class _CsvSink:
         exists = self.path.is_file() and self.path.stat().st_size > 0
         if exists:
             with self.path.open(newline="") as f:
-                fields = next(csv.reader(f), None) or list(fields)
+                header = next(csv.reader(f), None)
+            if header is None or not set(fields) <= set(header):  # an older layout
+                old = self.path.with_suffix(f".old-{int(time.time())}.csv")
+                self.path.rename(old)
+                print(f"{self.path}: other columns, moved to {old}", file=sys.stderr)
+                exists = False
+            else:
+                fields = header
+        if exists:
             with self.path.open("rb") as f:  # a row cut short by a kill: end it
                 f.seek(-1, 2)
                 needs_newline = f.read(1) not in (b"\n", b"\r")
@@ -275,8 +322,16 @@ def run_sweep(
         key: BisectionSearch(low=spec.impulse_low, high=spec.impulse_high, tolerance=spec.tolerance)
         for key in spec.search_keys()
     }
-    known = read_results(csv_path)
+    fingerprint = sweep_fingerprint(backend)
+    stale: list = []
+    known = read_results(csv_path, fingerprint, stale)
+    if stale:
+        print(
+            f"{csv_path}: {len(stale)} rows from other code or configuration are not replayed",
+            file=sys.stderr,
+        )
     outcome = SweepOutcome(spec=spec, searches=searches)
+    outcome.rows_stale = len(stale)
 
     def key_of(search_key, impulse):
         method, case, d = search_key
@@ -307,7 +362,8 @@ def run_sweep(
     def record(skey, impulse, result: TrialResult, wall: float):
         method, case, d = skey
         force = impulse / backend.push_duration
-        row = {"backend": backend.name, "method": method, **_case_columns(case)}
+        row = {"backend": backend.name, "fingerprint": fingerprint, "method": method}
+        row.update(_case_columns(case))
         row.update(
             direction_deg=repr(float(d)),
             impulse_Ns=repr(float(impulse)),

@@ -219,6 +219,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     for dst in (mpc, step, com):
         c(est.GetOutputPort("capture_point"), dst.GetInputPort("capture_point"))
     c(est.GetOutputPort("com"), com.GetInputPort("com"))
+    c(est.GetOutputPort("foot_positions"), gen.GetInputPort("measured_foot_positions"))
     c(est.GetOutputPort("left_foot_wrench"), zmp.GetInputPort("left_foot_wrench"))
     c(est.GetOutputPort("right_foot_wrench"), zmp.GetInputPort("right_foot_wrench"))
     c(gen.GetOutputPort("horizon"), mpc.GetInputPort("horizon"))
@@ -256,6 +257,8 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     shares = b.AddNamedSystem("support_shares", AffineSystem(D=d, y0=np.array([0.0, 1.0])))
     c(zmp.GetOutputPort("desired_foot_loads"), shares.get_input_port())
     c(shares.get_output_port(), st.GetInputPort("support_shares"))
+    if s.joint_pd.inertial_feedforward:
+        c(com.GetOutputPort("com_acceleration_desired"), st.GetInputPort("com_acceleration"))
 
     for sysname, ports in LOGGED.items():
         for port in ports:

@@ -30,7 +30,8 @@ initialised from the measured CP and CoM (initialisation event), so a run starts
 Ports of `ComTrajectory`:
 - inputs: `desired_zmp` (2: P_0), `capture_point` (2: measured xi), `com` (3: measured CoM).
 - outputs (from the state): `com_desired` (3: c_des x, y and the constant height `com_height`),
-  `com_velocity_desired` (3: c_des_dot x, y, 0), `cp_desired` (2: xi_des).
+  `com_velocity_desired` (3: c_des_dot x, y, 0), `cp_desired` (2: xi_des);
+  `com_acceleration_desired` (3: omega^2 (c_des - P_0) x, y, 0; from the state and P_0).
 """
 
 import math
@@ -123,6 +124,11 @@ class ComTrajectoryCore:
         c = c + bd[1, 2] * c_m
         return np.concatenate([xi, c])
 
+    def com_acceleration(self, state, desired_zmp) -> np.ndarray:
+        """The LIPM CoM acceleration of c_des, omega^2 (c_des - P_0) (x, y; eq. 1)."""
+        s = np.asarray(state, dtype=float)
+        return self.omega**2 * (s[2:4] - np.asarray(desired_zmp, dtype=float))
+
     def com_velocity(self, state) -> np.ndarray:
         """The LIPM part of c_des_dot, omega (xi_des - c_des) (x, y; the k_c pull excluded)."""
         s = np.asarray(state, dtype=float)
@@ -148,6 +154,12 @@ class ComTrajectory(LeafSystem):
             "com_velocity_desired", BasicVector(3), self._calc_com_velocity, state
         )
         self.DeclareVectorOutputPort("cp_desired", BasicVector(2), self._calc_cp, state)
+        self.DeclareVectorOutputPort(
+            "com_acceleration_desired",
+            BasicVector(3),
+            self._calc_com_acceleration,
+            state | {self._zmp.ticket()},
+        )
         self._height = float(p.com_height)
 
     def _x(self, context) -> np.ndarray:
@@ -173,6 +185,10 @@ class ComTrajectory(LeafSystem):
     def _calc_com_velocity(self, context, output):
         v = self.core.com_velocity(self._x(context))
         output.SetFromVector([v[0], v[1], 0.0])
+
+    def _calc_com_acceleration(self, context, output):
+        a = self.core.com_acceleration(self._x(context), self._zmp.Eval(context))
+        output.SetFromVector([a[0], a[1], 0.0])
 
     def _calc_cp(self, context, output):
         output.SetFromVector(self._x(context)[0:2])

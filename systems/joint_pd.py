@@ -21,6 +21,16 @@ The feed-forward u_g comes from :class:`GravityCompensation` (an on-demand outpu
   holding the links with the base fixed). Standing, the PD must then supply the torques that
   carry the upper body: a static posture error of a few 0.01 rad.
 - ``"off"``: u = 0.
+
+Inertial feed-forward (optional input ``com_acceleration``, a, world, m/s^2; zero when not
+connected): the walking CoM accelerates by a = omega^2 (c - P_0) (LIPM, eq. 1), up to
+~0.5 m/s^2 sideways, and the stance leg must carry that inertial force too: ~50 N at 0.9 m,
+~45 N m on the stance hip roll, which the PD alone would give with a ~0.02 rad posture error
+(measured: the swing foot ~12 mm off its plan relative to the stance foot). With the whole
+body taken as translating rigidly at a, d'Alembert's inertial forces are a uniform field
+-m_b a, i.e. gravity g becomes g - a, and their generalized force is m J_com^T (-a)
+(J_com the CoM translational Jacobian). It is added to tau_g before the same base-row
+balance, so the feet wrenches then carry m (a - g) with the CoP where the LIPM puts it.
 """
 
 import re
@@ -76,6 +86,9 @@ class JointPdParams:
     group_gains: dict[str, PdGain] = field(default_factory=dict)  # group -> gains [SI]
     joint_gains: dict[str, PdGain] = field(default_factory=dict)  # joint -> gains [SI]
     gravity_compensation: str = "contact"  # "contact" | "plain" | "off"
+    # walking: also compensate the inertial force of the LIPM CoM acceleration (the diagram
+    # feeds the CoM trajectory's omega^2 (c_des - P_0) to the input com_acceleration) [bool]
+    inertial_feedforward: bool = True
 
     def validate(self, prefix: str = "joint_pd", joint_names: Sequence[str] | None = None):
         require_choice(f"{prefix}.gravity_compensation", self.gravity_compensation, GRAVITY_MODES)
@@ -171,6 +184,7 @@ class GravityCompensationCore:
         self.context = plant.CreateDefaultContext()
         self.B = plant.MakeActuationMatrix()  # nv x nu, 0/1 selection
         self.base_rows = _base_velocity_rows(plant, base_body_name)
+        self.total_mass = float(plant.CalcTotalMass(self.context))
         self.foot_frames = [plant.GetBodyByName(n).body_frame() for n in foot_body_names]
         self.sole_points = [np.asarray(p, dtype=float).reshape(3) for p in sole_centre_in_foot]
         if len(self.sole_points) != len(self.foot_frames):
@@ -205,12 +219,25 @@ class GravityCompensationCore:
             y = np.linalg.lstsq(G, b, rcond=None)[0]
         return [s * (Ai.T @ y) for s, Ai in zip(shares, A, strict=True)]
 
-    def calc(self, q: np.ndarray, shares: Sequence[float] | None = None) -> np.ndarray:
-        """Feed-forward actuation u_g (nu, actuator order) at positions q."""
+    def calc(
+        self,
+        q: np.ndarray,
+        shares: Sequence[float] | None = None,
+        com_acceleration: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Feed-forward actuation u_g (nu, actuator order) at positions q; with
+        ``com_acceleration`` a (3, world) the inertial forces of the body translating at a
+        are compensated too (see the module docstring)."""
         if self.mode == "off":
             return np.zeros(self.B.shape[1])
         self.plant.SetPositions(self.context, q)
         tau_g = self.plant.CalcGravityGeneralizedForces(self.context)
+        if com_acceleration is not None and np.any(com_acceleration):
+            world = self.plant.world_frame()
+            j_com = self.plant.CalcJacobianCenterOfMassTranslationalVelocity(
+                self.context, JacobianWrtVariable.kV, world, world
+            )
+            tau_g = tau_g - self.total_mass * (j_com.T @ np.asarray(com_acceleration))
         tau = tau_g.copy()
         if self.mode == "contact":
             n = len(self.foot_frames)
@@ -224,9 +251,10 @@ class GravityCompensationCore:
 
 
 class GravityCompensation(LeafSystem):
-    """Input ``state`` (plant state q, v); optional input ``support_shares`` (one weight share
-    per foot in [0, 1]; unconnected = equal shares); output ``actuation`` (nu, actuator order,
-    N m): the gravity feed-forward u_g for the plant's actuation input."""
+    """Input ``state`` (plant state q, v); optional inputs ``support_shares`` (one weight share
+    per foot in [0, 1]; unconnected = equal shares) and ``com_acceleration`` (3, world, m/s^2;
+    unconnected = 0); output ``actuation`` (nu, actuator order, N m): the gravity (and
+    inertial) feed-forward u_g for the plant's actuation input."""
 
     def __init__(self, *, plant, **core_kwargs):
         super().__init__()
@@ -234,10 +262,13 @@ class GravityCompensation(LeafSystem):
         self._nq = plant.num_positions()
         self.DeclareVectorInputPort("state", plant.num_multibody_states())
         self.DeclareVectorInputPort("support_shares", max(1, len(self.core.foot_frames)))
+        self.DeclareVectorInputPort("com_acceleration", 3)
         self.DeclareVectorOutputPort("actuation", plant.num_actuated_dofs(), self._calc)
 
     def _calc(self, context, output):
         x = self.get_input_port(0).Eval(context)
         shares_port = self.get_input_port(1)
         shares = shares_port.Eval(context) if shares_port.HasValue(context) else None
-        output.SetFromVector(self.core.calc(x[: self._nq], shares))
+        acc_port = self.get_input_port(2)
+        acc = acc_port.Eval(context) if acc_port.HasValue(context) else None
+        output.SetFromVector(self.core.calc(x[: self._nq], shares, acc))

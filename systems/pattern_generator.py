@@ -16,6 +16,16 @@ With ``rebase_footholds`` (default) the footstep planner plans locally: a moved 
 all later footholds with it, and F_ref of each SSP (``gait_phase`` Fref1, the zero of dF) is
 the planner's landing placed relative to the support foot in force.
 
+Measured landings (optional input ``measured_foot_positions``, 4: left x, y, right x, y of the
+soles, from the state estimator): once the swing foot of SSP k is more than
+``measured_landing_threshold`` off its planned landing during the DSP after SSP k (a swing leg
+that lagged the plan after a push comes down 5-9 cm short of F_des and may still slide), the
+landing of SSP k follows the measured foot for the rest of that DSP, and later footholds are
+re-based on it. The ZMP bounds,
+the CP reference and the held feet then refer to the real support foot, so the IK does not
+try to stretch the legs between a planned and a real foothold (which slides the lighter foot).
+Unconnected (the LIPM, whose feet land exactly): the plan is kept.
+
 The MPC horizon (``horizon`` output, an ``MpcHorizon``): xi_ref, p_ref, the ZMP bounds per
 sample from the support-foot geometry (``SupportGeometry``), the selection matrix S_f of eq. (6)
 and the dF bounds; see ``build_horizon``.
@@ -36,6 +46,7 @@ from systems.footstep_planner import GaitParams, GaitSchedule, plan_footsteps
 from systems.mpc_horizon import MpcHorizon, SupportGeometry, build_horizon
 from systems.validation import (
     require_finite,
+    require_in_range,
     require_positive,
 )
 
@@ -60,11 +71,26 @@ class PatternGeneratorParams:
     # True: a moved landing shifts all later footholds with it (local footstep planning, F_ref
     # relative to the support foot in force); False: later footholds stay where pre-planned
     rebase_footholds: bool = True
+    # True: the landing of each SSP becomes the measured one (input measured_foot_positions,
+    # when connected) at the start of the following DSP, if it missed the plan by more than
+    # measured_landing_threshold; False: the plan is kept
+    measured_landings: bool = True
+    # m, a landing closer to its plan than this keeps the plan: a few mm are the joint PD's
+    # compliance, which the stance leg takes back when loaded (measured: landings within
+    # 3.6 mm of F_des this way, 5-10 mm when every landing is re-based on the measured one)
+    measured_landing_threshold: float = 0.015
 
     def validate(self, prefix: str = "pattern") -> None:
         require_positive(f"{prefix}.update_period", self.update_period, unit="s")
         require_positive(f"{prefix}.t_ssp_min", self.t_ssp_min, unit="s")
         require_positive(f"{prefix}.t_dsp_min", self.t_dsp_min, unit="s")
+        require_in_range(
+            f"{prefix}.measured_landing_threshold",
+            self.measured_landing_threshold,
+            0.0,
+            0.2,
+            unit="m",
+        )
 
 
 class PatternState:
@@ -75,6 +101,7 @@ class PatternState:
         self.nominal = nominal
         self.com = np.asarray(com, dtype=float).copy()
         self.com_time = float(com_time)
+        self.measured_landings = -1  # the SSP whose landing follows the measured foot
         self._segments = None
         self._starts = None
 
@@ -85,6 +112,7 @@ class PatternState:
             com=self.com,
             com_time=self.com_time,
         )
+        out.measured_landings = self.measured_landings
         out._segments = self._segments
         out._starts = self._starts
         return out
@@ -178,27 +206,47 @@ class WalkingPattern:
         return False, q, t - end
 
     # ---- sampled update (phase, footsteps, timing, CoM reference) ----
-    def update(self, st: PatternState, t: float, step_update=None, dsp_time=None) -> PatternState:
+    def _move_landing(self, st: PatternState, new: PatternState, q: int, xy) -> bool:
+        """Sets the landing of SSP q (and re-bases the later footholds); True if it moved."""
+        s = new.schedule
+        xy = np.asarray(xy, dtype=float)[:2]
+        if np.max(np.abs(s.landing_pos[q] - xy)) <= 1e-7:  # ignore solver noise
+            return False
+        s.landing_pos[q] = xy
+        if self.params.rebase_footholds:  # later footholds keep their placement
+            shift = xy - st.nominal.landing_pos[q]
+            s.landing_pos[q + 1 :] = st.nominal.landing_pos[q + 1 :] + shift
+        s.support_pos[q + 1 :] = s.landing_pos[q:-1]
+        s.lift_pos[q + 2 :] = s.landing_pos[q:-2]
+        return True
+
+    def update(
+        self, st: PatternState, t: float, step_update=None, dsp_time=None, measured_feet=None
+    ) -> PatternState:
         new = copy.deepcopy(st)
         _, xi = self.evaluate(st, [st.com_time, t])
         new.com = integrate_com_linear_cp(st.com, xi[0], xi[1], self.omega, t - st.com_time)
         new.com_time = t
         is_ssp, q, t_in = self.phase_of(st, t)
         if not is_ssp:
+            if measured_feet is not None and q >= 0:
+                m = np.asarray(measured_feet, dtype=float)
+                require_finite("measured_foot_positions", m)
+                landed = m[0:2] if new.schedule.support_side[q] < 0 else m[2:4]
+                miss = np.linalg.norm(landed - new.schedule.landing_pos[q])
+                # a foot that missed keeps being followed through the DSP: it may still be
+                # sliding towards its target when the DSP begins
+                if st.measured_landings == q or miss > self.params.measured_landing_threshold:
+                    new.measured_landings = q
+                    if self._move_landing(st, new, q, landed):
+                        new._segments = None
             return new
         s = new.schedule
         changed = False
         if step_update is not None:
             u = np.asarray(step_update, dtype=float)
             require_finite("step_update", u)
-            if np.max(np.abs(s.landing_pos[q] - u[:2])) > 1e-7:  # ignore solver noise
-                s.landing_pos[q] = u[:2]
-                if self.params.rebase_footholds:  # later footholds keep their placement
-                    shift = u[:2] - st.nominal.landing_pos[q]
-                    s.landing_pos[q + 1 :] = st.nominal.landing_pos[q + 1 :] + shift
-                s.support_pos[q + 1 :] = s.landing_pos[q:-1]
-                s.lift_pos[q + 2 :] = s.landing_pos[q:-2]
-                changed = True
+            changed = self._move_landing(st, new, q, u[:2])
             t_ssp = max(float(u[2]), self.params.t_ssp_min, t_in)
             if abs(t_ssp - s.t_ssp[q]) > 1e-7:
                 s.t_ssp[q] = t_ssp
@@ -271,7 +319,8 @@ class WalkingPattern:
 
 
 class WalkingPatternGenerator(LeafSystem):
-    """LeafSystem adapter. Inputs ``step_update`` (3), ``dsp_time`` (1); outputs per the contract
+    """LeafSystem adapter. Inputs ``step_update`` (3), ``dsp_time`` (1),
+    ``measured_foot_positions`` (4, optional); outputs per the contract
     (``gait_phase`` (8), ``cp_reference``, ``zmp_reference``, ``com_reference``,
     ``com_velocity_reference``, ``support_polygon`` (4), ``foot_positions`` (4)) and
     ``horizon`` (abstract ``MpcHorizon`` for the CP-MPC)."""
@@ -294,6 +343,7 @@ class WalkingPatternGenerator(LeafSystem):
         self._ts = float(sample_time)
         self._step_in = self.DeclareVectorInputPort("step_update", 3)
         self._dsp_in = self.DeclareVectorInputPort("dsp_time", 1)
+        self._feet_in = self.DeclareVectorInputPort("measured_foot_positions", 4)
         self._state = self.DeclareAbstractState(AbstractValue.Make(self.core.initial_state()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             self.core.params.update_period, 0.0, self._do_update
@@ -338,7 +388,10 @@ class WalkingPatternGenerator(LeafSystem):
         st = context.get_abstract_state(self._state).get_value()
         step = self._step_in.Eval(context) if self._step_in.HasValue(context) else None
         dsp = self._dsp_in.Eval(context) if self._dsp_in.HasValue(context) else None
-        new = self.core.update(st, context.get_time(), step, dsp)
+        feet = None
+        if self.core.params.measured_landings and self._feet_in.HasValue(context):
+            feet = self._feet_in.Eval(context)
+        new = self.core.update(st, context.get_time(), step, dsp, feet)
         state.get_mutable_abstract_state(self._state).set_value(new)
 
     def pattern_state(self, context) -> PatternState:

@@ -166,6 +166,15 @@ class StateEstimator:
         """World positions of the foot-link origins (the ankle points), left then right."""
         return [self.plant.EvalBodyPoseInWorld(self._ctx, b).translation() for b in self._feet]
 
+    def sole_points(self) -> list[np.ndarray]:
+        """World positions of the sole points (models.ANKLE_HEIGHT below the ankle along the
+        foot's z axis: the swing-foot and IK reference point), left then right."""
+        out = []
+        for b in self._feet:
+            X = self.plant.EvalBodyPoseInWorld(self._ctx, b)
+            out.append(X.translation() - models.ANKLE_HEIGHT * X.rotation().matrix()[:, 2])
+        return out
+
     def foot_wrenches(self, contact_results, ankle_points) -> list[np.ndarray]:
         """Each foot's contact wrench (6: torque, force; world axes) about its ankle point."""
         left, right = self._foot_index
@@ -229,9 +238,11 @@ class StateEstimator:
         )
         if zmp is None:  # airborne: the CoM ground projection
             zmp = c[:2].copy()
+        soles = self.sole_points()
         return {
             "com": c,
             "com_velocity": cdot,
+            "foot_positions": np.concatenate([soles[0][:2], soles[1][:2]]),
             "capture_point": capture_point(c[:2], cdot[:2], self.omega),
             "left_foot_wrench": wrenches[0],
             "right_foot_wrench": wrenches[1],
@@ -252,6 +263,7 @@ OUTPUT_SIZES = {
     "right_cop": 2,
     "zmp": 2,
     "contact": 2,
+    "foot_positions": 4,
 }
 
 
@@ -264,7 +276,8 @@ class StateEstimatorSystem(LeafSystem):
     `left_foot_wrench`, `right_foot_wrench` (6 each: torque xyz [N m] then force xyz [N], about
     the ankle point, world axes), `left_cop`, `right_cop` (2 each, ground plane; a foot under
     `min_cop_normal_force` reports its ankle's ground projection), `zmp` (2; the CoM ground
-    projection when airborne), `contact` (2: left, right, 1.0 if normal force > threshold).
+    projection when airborne), `contact` (2: left, right, 1.0 if normal force > threshold),
+    `foot_positions` (4: left x, y, right x, y of the sole points, measured).
     All outputs come from one cache entry (computed once per state and contact results).
     """
 

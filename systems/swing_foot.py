@@ -15,19 +15,21 @@ T_ssp^opt from the stepping controller, eq. (7), changing during the swing.
   s in [0, touchdown_phase]: with touchdown_phase < 1 the height reference is on the ground,
   at rest, for the last part of the SSP. x, y reach F_des at horizontal_phase T_ssp (at least
   retarget_lock_time after a re-target) and hold. Both default to 1 (the published timing).
-  Measured (whole-body walk in place, 14 steps): the PD-driven leg lags its reference by
-  ~1-2 mm, so with the published timing the foot still hovers when the DSP begins and drifts
-  ~1 cm backwards before it is loaded (landing errors 17-22 mm); touchdown_phase 0.9 gives
-  <= 8 mm, but then the paper's Fig. 3(a) push (225 N) is no longer survived (nor with
-  0.95, with horizontal_phase 0.9 or 0.95, or with the foot pressed 3-6 mm into the ground),
-  so the defaults stay at the published timing.
+  Measured (whole-body walk in place, 14 steps): with the joint PD's inertial feed-forward
+  (systems/joint_pd.py) the feet land within 3.6 mm of F_des at the published timing (17-22 mm
+  without it). touchdown_phase 0.9 was tried before that fix (<= 8 mm, but the paper's
+  Fig. 3(a) push was then no longer survived: the foot is on the ground while the stepping
+  controller still moves F_des), so the defaults stay at the published timing.
   On a change of T_ssp the phase is re-timed from its current value and rate:
   s(t0 + tau) = s0 + sd0 tau + c tau^2 with s(T_ssp) = 1, so z and zdot stay continuous and
   the foot lands at T_ssp with zero vertical velocity. If that quadratic would not be
   monotone (T_ssp lengthened a lot late in the swing), s is re-timed linearly instead
   (z continuous, zdot jumps). Either way s stays in [0, 1], so z >= stance_z.
 - orientation: flat (roll = pitch = 0), yaw held at `foot_yaw`.
-- feet hold still in DSP; the support foot holds still in SSP.
+- feet hold still in DSP; the support foot holds still in SSP, except that a foot on the
+  ground moves (at most `foothold_follow_speed`) to the foothold the pattern generator reports
+  in `foot_positions`, which is the MEASURED landing once the DSP has begun (see
+  systems/pattern_generator.py): the IK then targets the foot where it really is.
 
 Timing: the time in the SSP is gait_phase[2] (t_in_phase); the landing time is the pattern
 generator's T_ssp in force, gait_phase[3] (`landing_time_source = "gait_phase"`, default: the
@@ -36,8 +38,9 @@ step_update[0:2] (F_des), or gait_phase[6:8] (F_ref,1) when `step_update` is not
 
 Ports of `SwingFootTrajectory`:
 - inputs: `gait_phase` (8, contract), `step_update` (3: F_des x, y, T_ssp_des; optional),
-  `foot_positions` (4: left x, y, right x, y; read once, to initialise the held foot positions;
-  optional, else `initial_left_xy`/`initial_right_xy`).
+  `foot_positions` (4: left x, y, right x, y; optional: on the first call the held foot
+  positions, else `initial_left_xy`/`initial_right_xy`; later the footholds that the feet on
+  the ground follow).
 - outputs: `left_foot_pose`, `right_foot_pose` (4: x, y, z, yaw; the desired position of the
   foot reference point and the yaw, world frame; roll = pitch = 0), `left_foot_velocity`,
   `right_foot_velocity` (3: xdot, ydot, zdot), `left_foot_acceleration`,
@@ -79,6 +82,9 @@ class SwingFootParams:
     control_period: float = 0.0005  # s, period of the state update (2 kHz control loop)
     retarget_lock_time: float = 0.02  # s, no re-targeting when less than this is left of the SSP
     retarget_tolerance: float = 1e-9  # m or s, smaller changes of F_des / T_ssp are ignored
+    # m/s, a foot on the ground follows the pattern generator's foothold (`foot_positions`,
+    # e.g. a measured landing) at most this fast; 0 = hold where it landed (F_des)
+    foothold_follow_speed: float = 0.5
     landing_time_source: str = "gait_phase"  # "gait_phase" (T_ssp in force) or "step_update"
     initial_left_xy: list[float] = field(default_factory=lambda: [0.0, 0.1225])  # m
     initial_right_xy: list[float] = field(default_factory=lambda: [0.0, -0.1225])  # m
@@ -96,6 +102,9 @@ class SwingFootParams:
             f"{prefix}.retarget_lock_time", self.retarget_lock_time, 1e-3, 0.2, unit="s"
         )
         require_in_range(f"{prefix}.retarget_tolerance", self.retarget_tolerance, 0.0, 1e-3)
+        require_in_range(
+            f"{prefix}.foothold_follow_speed", self.foothold_follow_speed, 0.0, 5.0, unit="m/s"
+        )
         require_choice(
             f"{prefix}.landing_time_source", self.landing_time_source, ["gait_phase", "step_update"]
         )
@@ -189,7 +198,9 @@ class SwingFootCore:
         """New state from state x and the inputs (pure: x is not modified).
 
         gait_phase: the contract's 8-vector; target_xy: F_des (2); landing_time: T_ssp in
-        force; foot_positions (4) initialise the held feet on the first call, if given.
+        force; foot_positions (4) initialise the held feet on the first call, if given, and
+        later a foot on the ground moves towards its foot_positions entry at no more than
+        foothold_follow_speed (a landing the pattern generator replaced by the measured one).
         """
         p = self.params
         x = np.array(x, dtype=float)
@@ -207,6 +218,9 @@ class SwingFootCore:
                 x[_I.HELD_L] = [foot_positions[0], foot_positions[1], p.stance_z]
                 x[_I.HELD_R] = [foot_positions[2], foot_positions[3], p.stance_z]
             x[_I.INIT] = 1.0
+            follow = False  # the feet start where they are
+        else:
+            follow = foot_positions is not None and p.foothold_follow_speed > 0.0
         is_ssp = gait_phase[0] > 0.5
         k = int(round(gait_phase[1]))
         t = float(gait_phase[2])
@@ -215,6 +229,17 @@ class SwingFootCore:
             held = _I.HELD_R if x[_I.RIGHT] > 0.5 else _I.HELD_L
             x[held] = [x[_I.TARGET][0], x[_I.TARGET][1], p.stance_z]
             x[_I.ACTIVE] = 0.0
+        if follow:  # feet on the ground move to the generator's footholds, rate-limited
+            swing_side = (k % 2 == 1) if is_ssp else None  # True: the right foot swings
+            step = p.foothold_follow_speed * p.control_period
+            for right, held in ((False, _I.HELD_L), (True, _I.HELD_R)):
+                if right == swing_side:
+                    continue
+                goal = np.asarray(foot_positions[2:4] if right else foot_positions[0:2], float)
+                d = goal - x[held][:2]
+                n = float(np.hypot(d[0], d[1]))
+                if n > 1e-12:
+                    x[held.start : held.start + 2] += d * min(1.0, step / n)
         if not is_ssp:
             return x
         lock = p.retarget_lock_time

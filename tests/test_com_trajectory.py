@@ -46,6 +46,12 @@ def test_no_pull_equals_lipm_closed_form_for_constant_zmp():
     t = 0.3
     cm, cc, cp = (lipm_closed_form(xi0, c0, p0, core.omega, tt)[1] for tt in (t - h, t, t + h))
     np.testing.assert_allclose((cp - 2 * cc + cm) / h**2, core.omega**2 * (cc - p0), rtol=1e-5)
+    # the output for the inertial feed-forward is that acceleration of the integrated c_des:
+    # the change of its LIPM velocity over one step of the exact discretisation
+    s1 = core.step(s, p0, capture_point=[5.0, 5.0], com=[9.0, 9.0, 1.0])
+    dv = (core.com_velocity(s1) - core.com_velocity(s)) / params.control_period
+    a_mid = 0.5 * (core.com_acceleration(s, p0) + core.com_acceleration(s1, p0))
+    np.testing.assert_allclose(dv, a_mid, rtol=1e-6)
 
 
 @pytest.mark.parametrize("gain_factor, stable", [(2.0, True), (0.5, False)])

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 from pydrake.systems.framework import DiagramBuilder
 
 import models
@@ -137,6 +138,41 @@ def test_contact_gravity_compensation_is_a_static_equilibrium(shares):
     assert abs(u[knee] - plain[knee]) > 20.0
 
 
+@pytest.mark.parametrize("shares", [(1.0, 0.0), (0.3, 0.7)])
+def test_inertial_feedforward_matches_inverse_dynamics_of_a_translating_body(shares):
+    """With com_acceleration a, B u + sum J^T w must equal the inverse dynamics
+    M vdot - tau_g of the whole body translating at a (v = 0, vdot = base linear a only),
+    and the feet carry m (a - g): checked against Drake's CalcInverseDynamics."""
+    plant, model = _plant()
+    core = _core(plant, "contact")
+    q = _standing_q(plant, model, tweak=0.05)
+    a = np.array([0.4, -0.6, 0.2])  # [m/s^2]
+    u = core.calc(q, shares, a)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    vdot = np.zeros(plant.num_velocities())
+    vdot[3:6] = a  # floating base: [angular, linear] velocity in world
+    tau_id = plant.CalcInverseDynamics(context, vdot, MultibodyForces(plant))  # M vdot (v = 0)
+    tau_g = plant.CalcGravityGeneralizedForces(context)
+    # The wrenches the core balanced: its tau_g with the inertial field g - a.
+    core.plant.SetPositions(core.context, q)
+    mass = plant.CalcTotalMass(context)
+    world = plant.world_frame()
+    j_com = plant.CalcJacobianCenterOfMassTranslationalVelocity(
+        context, JacobianWrtVariable.kV, world, world
+    )
+    tau_eff = tau_g - mass * j_com.T @ a
+    wrenches = core.foot_wrenches(tau_eff, np.asarray(shares))
+    generalized = plant.MakeActuationMatrix() @ u
+    for J, w in zip(core.foot_jacobians(), wrenches, strict=True):
+        generalized += J.T @ w
+    np.testing.assert_allclose(tau_g + generalized, tau_id, atol=1e-6)  # M vdot = tau_g + ...
+    total_force = sum(w[3:6] for w in wrenches)
+    np.testing.assert_allclose(total_force, mass * (a + [0.0, 0.0, 9.81]), rtol=1e-9)
+    # and it differs from the static compensation by the inertial torques
+    assert np.max(np.abs(u - core.calc(q, shares))) > 5.0
+
+
 def test_gravity_compensation_system_matches_core():
     plant, model = _plant()
     system = GravityCompensation(
@@ -154,4 +190,7 @@ def test_gravity_compensation_system_matches_core():
     np.testing.assert_allclose(system.GetOutputPort("actuation").Eval(context), expected)
     system.GetInputPort("support_shares").FixValue(context, [1.0, 0.0])
     expected = _core(plant, "contact").calc(q, (1.0, 0.0))
+    np.testing.assert_allclose(system.GetOutputPort("actuation").Eval(context), expected)
+    system.GetInputPort("com_acceleration").FixValue(context, [0.3, -0.5, 0.0])
+    expected = _core(plant, "contact").calc(q, (1.0, 0.0), np.array([0.3, -0.5, 0.0]))
     np.testing.assert_allclose(system.GetOutputPort("actuation").Eval(context), expected)

@@ -128,3 +128,35 @@ def test_leaf_system_phase_clock_and_outputs():
     phase = gen.GetOutputPort("gait_phase").Eval(ctx)
     assert phase[0] == 1.0 and phase[1] == 2.0
     np.testing.assert_allclose(phase[4:6], [0.0, -0.1225])
+
+
+def test_a_missed_landing_replaces_the_plan_and_rebases_later_footholds(core):
+    st = core.initial_state()
+    t, end5 = 0.0, core.nominal.ssp_start_time(5) + core.nominal.t_ssp[4]
+    while t < end5 - 1e-9:  # walk to the end of SSP 5 (left support: the right foot lands)
+        t = round(t + 0.002, 6)
+        st = core.update(st, t)
+    t = round(t + 0.002, 6)
+    assert not core.phase(st.schedule, t)[0]  # now in the DSP after SSP 5
+    planned = st.schedule.landing_pos[4].copy()
+    landed = planned + [-0.05, 0.01]  # the swing foot came down 5 cm short
+    left = st.schedule.support_pos[4]
+    new = core.update(st, t, measured_feet=[*left, *landed])
+    s = new.schedule
+    np.testing.assert_allclose(s.landing_pos[4], landed)
+    np.testing.assert_allclose(s.support_pos[5], landed)  # SSP 6 stands on the real foot
+    shift = landed - core.nominal.landing_pos[4]
+    np.testing.assert_allclose(s.landing_pos[5:], core.nominal.landing_pos[5:] + shift)
+    np.testing.assert_allclose(core.feet(new, t)[1], landed)
+    # then it follows the foot through the DSP (it may still slide), even by less than 1.5 cm
+    settled = landed + [-0.008, 0.0]
+    again = core.update(new, round(t + 0.002, 6), measured_feet=[*left, *settled])
+    np.testing.assert_allclose(again.schedule.landing_pos[4], settled)
+    # not connected: the plan is kept
+    kept = core.update(st, t)
+    np.testing.assert_allclose(kept.schedule.landing_pos[4], planned)
+    # a landing within measured_landing_threshold (1.5 cm) of the plan keeps the plan
+    near = core.update(st, t, measured_feet=[*left, *(planned + [0.01, 0.0])])
+    np.testing.assert_allclose(near.schedule.landing_pos[4], planned)
+    with pytest.raises(ValueError, match="measured_foot_positions"):
+        core.update(st, t, measured_feet=[np.nan, 0.0, 0.0, 0.0])

@@ -144,6 +144,12 @@ def test_standing_robot_weight_zmp_and_cp():
         elif int(info.bodyA_index()) == left:
             total -= info.contact_force()
     np.testing.assert_allclose(out["left_foot_wrench"][3:], total, atol=1e-9)
+    # the measured sole points are the model's l_sole / r_sole frames (defined in the URDF)
+    soles = [
+        plant.GetFrameByName(name).CalcPoseInWorld(plant_ctx).translation()[:2]
+        for name in ("l_sole", "r_sole")
+    ]
+    np.testing.assert_allclose(out["foot_positions"], np.concatenate(soles), atol=1e-12)
 
 
 def test_params_refuse_bad_values():

@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+from diagrams import sweep_runner
 from diagrams.disturbance_polygon import SweepCase, polygon_area
 from diagrams.sweep_backends import (
     KHADIV_STEPPING_WEIGHTS,
@@ -92,6 +93,43 @@ def test_killed_sweep_resumes_to_the_same_results(tmp_path):
     assert _rows(path) == _rows(tmp_path / "straight.csv")
     again = run_sweep(SyntheticBackend(), SPEC, csv_path=path, executor="serial", progress=False)
     assert again.trials_run == 0 and _results(again) == _results(straight)
+
+
+def test_rows_of_other_code_or_configuration_are_not_replayed(tmp_path, monkeypatch):
+    spec = dataclasses.replace(SPEC, cases=CASES[:1], methods=("proposed",))
+    path = tmp_path / "sweep.csv"
+    first = run_sweep(SyntheticBackend(), spec, csv_path=path, executor="serial", progress=False)
+    n = first.trials_run
+    with open(path, newline="") as f:
+        assert n > 0 and len({r["fingerprint"] for r in csv.DictReader(f)}) == 1
+    # another configuration (a different synthetic threshold): every trial again
+    other = run_sweep(
+        SyntheticBackend(base=50.0), spec, csv_path=path, executor="serial", progress=False
+    )
+    assert other.trials_replayed == 0 and other.rows_stale == n and other.trials_run > 0
+    # other code: the same configuration, but code_version changed
+    monkeypatch.setattr(sweep_runner, "code_version", lambda: "edited")
+    again = run_sweep(SyntheticBackend(), spec, csv_path=path, executor="serial", progress=False)
+    assert again.trials_replayed == 0 and again.trials_run == n
+    assert _results(again) == _results(first)
+
+
+def test_code_version_changes_with_a_code_file_and_not_with_others(tmp_path, monkeypatch):
+    (tmp_path / "systems").mkdir()
+    (tmp_path / "systems" / "block.py").write_text("GAIN = 1.0\n")
+    (tmp_path / "systems" / "notes.txt").write_text("not code\n")
+    monkeypatch.setattr(sweep_runner, "_PROJECT_ROOT", tmp_path)
+
+    def version():
+        sweep_runner.code_version.cache_clear()
+        return sweep_runner.code_version()
+
+    v0 = version()
+    (tmp_path / "systems" / "notes.txt").write_text("edited\n")
+    assert version() == v0
+    (tmp_path / "systems" / "block.py").write_text("GAIN = 2.0\n")
+    assert version() != v0
+    sweep_runner.code_version.cache_clear()
 
 
 def test_process_pool_gives_the_serial_results(tmp_path):

@@ -255,3 +255,33 @@ def test_foot_target_composer_adds_the_zmp_offsets():
     np.testing.assert_allclose(  # offset not connected: the pose, flat
         comp.GetOutputPort("right_foot_target").Eval(ctx), [0.0, -0.12, 0.0, 0.0, 0.0, -0.1]
     )
+
+
+def test_feet_on_the_ground_follow_the_footholds_at_the_rate_limit():
+    speed = 0.5
+    core = SwingFootCore(params=SwingFootParams(foothold_follow_speed=speed))
+    target, T = np.array([0.08, -0.14]), 0.6
+    n = int(round(T / DT))
+    x = core.initial_state()
+    for i in range(n + 1):  # SSP 1: the right foot swings; the generator reports its target
+        x = core.advance(x, gait(i * DT, T=T), target, T, np.concatenate([LEFT0, target]))
+    landed = np.array([0.03, -0.13])  # the measured landing, 5 cm short, replaces the target
+    feet = np.concatenate([LEFT0, landed])
+    xs = []
+    for i in range(400):  # DSP
+        x = core.advance(x, gait(i * DT, ssp=False, T=T), target, T, feet)
+        xs.append(core.evaluate(x, i * DT)[10:12])
+    xs = np.array(xs)
+    steps = np.linalg.norm(np.diff(xs, axis=0), axis=1)
+    assert steps.max() <= speed * DT * (1 + 1e-9)  # rate-limited: no jump of the IK target
+    np.testing.assert_allclose(xs[-1], landed, atol=1e-12)  # and it gets there
+    assert np.linalg.norm(xs[0] - target) < 2 * speed * DT  # starting from F_des
+    np.testing.assert_allclose(core.evaluate(x, 0.0)[0:2], LEFT0)  # the other foot stays
+    # speed 0: the landed foot is held on F_des
+    hold = SwingFootCore(params=SwingFootParams(foothold_follow_speed=0.0))
+    y = hold.initial_state()
+    for i in range(n + 1):
+        y = hold.advance(y, gait(i * DT, T=T), target, T, np.concatenate([LEFT0, target]))
+    for i in range(50):
+        y = hold.advance(y, gait(i * DT, ssp=False, T=T), target, T, feet)
+    np.testing.assert_allclose(hold.evaluate(y, 0.0)[10:12], target)

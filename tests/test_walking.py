@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from diagrams.walking import build_walking_simulation, simulate_walking
-from diagrams.walking_report import measured_feet, summarise
+from diagrams.walking_report import _phase_intervals, measured_feet, summarise
 from diagrams.walking_scenario import WalkingScenario, load_walking_scenario
 
 
@@ -64,6 +64,13 @@ def late_push():
     return run(push_scenario(late=True))
 
 
+@pytest.fixture(scope="module")
+def early_push_with_scaler():
+    s = push_scenario()
+    s.dsp_scaler.enabled = True  # Fig. 3(a) is without it; here the same push with it
+    return run(s)
+
+
 @pytest.mark.slow
 def test_walks_in_place_and_lands_on_the_plan(walk, full_run):
     outcome, log, summary = walk
@@ -71,11 +78,9 @@ def test_walks_in_place_and_lands_on_the_plan(walk, full_run):
     n = 14 if full_run else 4
     assert len(summary["landings"]) == n
     for r in summary["landings"]:
-        # the issue asks for 1 cm; measured 5-22 mm on the 14-step walk: the PD-lagging foot
-        # still hovers 1-3 mm when the DSP begins and drifts ~1 cm back before it is loaded.
-        # swing_foot.touchdown_phase 0.9 gives <= 8 mm but loses the Fig. 3(a) push (see
-        # systems/swing_foot.py), so 2.5 cm guards what we have
-        assert r["position_error"] < 0.025, r
+        # 1 cm of F_des (measured <= 3.6 mm with the inertial feed-forward; without it the
+        # stance hip gave ~12 mm under the LIPM's sideways acceleration: systems/joint_pd.py)
+        assert r["position_error"] < 0.01, r
         assert r["orientation_error"] < 0.02, r  # flat and straight to 0.02 rad
         assert abs(r["height"]) < 0.005, r  # on the ground
     lo, hi = summary["pelvis_height_range"]
@@ -105,18 +110,32 @@ def test_fig3a_push_falls_with_stepping_off():
     assert outcome.fell, str(outcome)
 
 
-@pytest.mark.slow
-def test_dsp_is_shortened_only_after_a_late_push(late_push, early_push, walk):
-    _, log, summary = late_push
+def _dsp_after_the_pushed_ssp(summary, log):
+    """(largest s, duration) of the DSP that follows the SSP in which the push began."""
     t0, _ = summary["push"]
     t, s = log["time"], log["dsp_scale"][:, 0]
-    assert s[t < t0].max() < 0.05  # no shortening before the push
-    assert s[t >= t0].max() > 0.1  # shortened after the push late in the SSP
-    assert walk[2]["max_dsp_scale"] < 0.05  # not in a walk without push
-    assert early_push[2]["max_dsp_scale"] < 0.05  # nor after the same push early in the SSP
-    nominal = 0.3
-    shortened = [d for _, d in summary["dsp_durations"] if d < nominal - 0.02]
-    assert shortened, summary["dsp_durations"]
+    for _, t_start, t_end, t_next in _phase_intervals(log):
+        if t_start <= t0 < t_end:
+            window = (t >= t_end - 0.15) & (t < t_next)  # the freeze window and the DSP
+            return s[window].max(), t_next - t_end
+    raise AssertionError("no completed SSP contains the push")
+
+
+@pytest.mark.slow
+def test_dsp_is_shortened_only_after_a_late_push(late_push, early_push_with_scaler, walk):
+    _, log, summary = late_push
+    t0, _ = summary["push"]
+    s = log["dsp_scale"][:, 0]
+    assert s[log["time"] < t0].max() < 0.03  # no shortening before the push
+    s_late, dsp_late = _dsp_after_the_pushed_ssp(summary, log)
+    assert s_late > 0.05  # the step froze before it could move enough: s > 0 ...
+    assert dsp_late < 0.3 - 0.015  # ... and that DSP is shorter than the nominal 0.3 s
+    # the same push early in the SSP is absorbed by the step itself: that DSP is not cut
+    _, log_early, summary_early = early_push_with_scaler
+    assert log_early["dsp_scale"][:, 0].max() > 0.0  # the scaler ran there
+    s_early, dsp_early = _dsp_after_the_pushed_ssp(summary_early, log_early)
+    assert s_early < 0.03 and dsp_early > 0.3 - 0.01
+    assert walk[2]["max_dsp_scale"] < 0.03  # nor in a walk without push
 
 
 def test_example_scenarios_load_and_resolve_the_paper_push():

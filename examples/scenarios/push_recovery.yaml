@@ -1,5 +1,6 @@
 # The paper's Fig. 3(a): walking in place, 225 N in -x (theta 270 deg) for 0.2 s on the pelvis
-# at SSP 5 (left support) with 70 % of the swing left (5.9 s). The robot steps back.
+# at SSP 5 (left support) with 70 % of the swing left (5.9 s), the proposed method without the
+# DSP scaler (as in the paper). The robot steps back.
 # Units: SI (m, s, N, rad) unless a field name says otherwise (deg). Every block's parameters
 # default to the values in its module (systems/*.py); see diagrams/walking_scenario.py.
 name: push_recovery
@@ -16,7 +17,7 @@ gait:
 stepping:
   enabled: true                # eq. (7), weights 500:1:1000
 dsp_scaler:
-  enabled: true                # eq. (8)
+  enabled: false               # eq. (8) off: the paper's Fig. 3(a) is without the DSP scaler
 mpc:
   w_step: 0.01                 # dF weight w_f (published ICRA value; see walking_scenario.py)
 zmp_controller:
