@@ -11,7 +11,7 @@ the dF bounds allow), checked at every simulator step, or when the walk ends wit
 outside the final support box (by more than 1 cm). A fall ends the simulation early.
 
 Controller variants (issue 5, paper Sec. VI-B): ``LipmScenario.method`` picks the balance
-controller block, named ``cp_mpc`` in every variant (``METHOD_CONTROLLERS``): the CP-MPC of
+controller block, named ``cp_mpc`` in every variant (``diagrams.balance_controller``): the CP-MPC of
 eq. (6) (``systems/cp_mpc.py``), the instantaneous CP feedback of [15]
 (``systems/cp_feedback.py``) or the ZMP-tracking MPC of [21] (``systems/zmp_mpc.py``). The
 switches of each method (dF on/off, stepping weights and nominal source, DSP scaler) live in
@@ -29,8 +29,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
-from systems.cp_feedback import CpFeedbackController, CpFeedbackParams
-from systems.cp_mpc import CpMpcController, CpMpcParams
+from diagrams.balance_controller import (
+    METHOD_CONTROLLERS,
+    balance_horizon_samples,
+    make_balance_controller,
+)
+from systems.cp_feedback import CpFeedbackParams
+from systems.cp_mpc import CpMpcParams
 from systems.dsp_scaler import DspScaler, DspScalerParams
 from systems.footstep_planner import GaitParams, plan_footsteps
 from systems.lipm_plant import LipmParams, LipmPlant
@@ -42,23 +47,12 @@ from systems.pattern_generator import (
 from systems.push import Push, PushForce
 from systems.step_adjustment import SteppingController, SteppingParams
 from systems.validation import require_choice, require_in_range, require_positive
-from systems.zmp_mpc import ZmpMpcController, ZmpMpcParams
+from systems.zmp_mpc import ZmpMpcParams
 
 # CoM height [m] above the sole in the walking-ready pose: forward kinematics of
 # models/tocabi.urdf standing on both feet (``models.walking_ready_com_height()``, 0.8863 m; a test
 # keeps the two in agreement). A constant because the FK costs about 1 s per call.
 WALKING_READY_COM_HEIGHT = 0.886
-
-
-# method -> balance-controller block (the method names of diagrams.sweep_backends)
-METHOD_CONTROLLERS = {
-    "proposed": "cp_mpc",  # CP-MPC with dF + stepping 500:1:1000 (DSP scaler off)
-    "proposed_dsp": "cp_mpc",  # the same with the DSP scaler
-    "cpmpc_khadiv": "cp_mpc",  # method 2: CP-MPC [11] without dF + stepping [24]
-    "cp_feedback_khadiv": "cp_feedback",  # method 3: CP feedback [15] + stepping [24]
-    "zmp_mpc_stepping": "zmp_mpc",  # method 4: ZMP-MPC with dF [21] + our stepping
-    "no_stepping": "cp_mpc",  # fixed footsteps, CP-MPC ZMP only
-}
 
 
 def _default_lipm() -> LipmParams:
@@ -124,29 +118,22 @@ def load_lipm_scenario(path: str) -> LipmScenario:
 
 
 def horizon_samples(scenario: LipmScenario) -> int:
-    """N of the pattern generator's horizon: the ZMP-MPC's own N (2.5 s) or the CP-MPC's."""
-    if METHOD_CONTROLLERS[scenario.method] == "zmp_mpc":
-        return scenario.zmp_mpc.horizon_samples
-    return scenario.mpc.horizon_samples
+    """N of the pattern generator's horizon for ``scenario.method``."""
+    return balance_horizon_samples(
+        method=scenario.method, mpc=scenario.mpc, zmp_mpc=scenario.zmp_mpc
+    )
 
 
-def make_balance_controller(scenario: LipmScenario):
-    """The balance-controller block of ``scenario.method`` (ports as ``CpMpcController``; the
-    ZMP-MPC takes ``com`` and ``com_velocity`` instead of ``capture_point``)."""
-    zc = scenario.lipm.com_height
-    m = scenario.geometry.max_footsteps
-    kind = METHOD_CONTROLLERS[scenario.method]
-    if kind == "cp_feedback":
-        return CpFeedbackController(params=scenario.cp_feedback, com_height=zc)
-    if kind == "zmp_mpc":
-        return ZmpMpcController(
-            params=scenario.zmp_mpc,
-            horizon_samples=scenario.zmp_mpc.horizon_samples,
-            sample_time=scenario.mpc.sample_time,
-            com_height=zc,
-            max_footsteps=m,
-        )
-    return CpMpcController(params=scenario.mpc, com_height=zc, max_footsteps=m)
+def make_scenario_balance_controller(scenario: LipmScenario):
+    """The balance-controller block of ``scenario.method`` (diagrams/balance_controller.py)."""
+    return make_balance_controller(
+        method=scenario.method,
+        mpc=scenario.mpc,
+        cp_feedback=scenario.cp_feedback,
+        zmp_mpc=scenario.zmp_mpc,
+        com_height=scenario.lipm.com_height,
+        max_footsteps=scenario.geometry.max_footsteps,
+    )
 
 
 def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
@@ -167,7 +154,7 @@ def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
             params=scenario.pattern,
         ),
     )
-    mpc = b.AddNamedSystem("cp_mpc", make_balance_controller(scenario))
+    mpc = b.AddNamedSystem("cp_mpc", make_scenario_balance_controller(scenario))
     step = b.AddNamedSystem(
         "stepping",
         SteppingController(

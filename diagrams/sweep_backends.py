@@ -20,10 +20,10 @@ parameters are never tuned per method):
   (``systems/zmp_mpc.py``) + our stepping fed its dF_1 and end-of-SSP CP (500:1:1000).
 - ``no_stepping``: fixed footsteps, MPC ZMP only (no dF): the floor.
 
-A scenario with a ``method`` field (``LipmScenario``) gets it set too: it picks the balance
-controller block (``diagrams.lipm_walking.METHOD_CONTROLLERS``). A scenario without one (the
-whole-body ``WalkingScenario``) always runs the CP-MPC, so the two methods that need another
-block raise NotImplementedError there.
+Both scenarios (``LipmScenario``, the whole-body ``WalkingScenario``) have a ``method``
+field, set too: it picks the balance-controller block
+(``diagrams.balance_controller.METHOD_CONTROLLERS``). A scenario without one runs the CP-MPC,
+so the two methods that need another block raise NotImplementedError there.
 """
 
 from __future__ import annotations

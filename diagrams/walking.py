@@ -36,10 +36,10 @@ from pydrake.systems.primitives import (
 )
 
 import models
+from diagrams.balance_controller import balance_horizon_samples, make_balance_controller
 from diagrams.tocabi_station import TocabiStation, make_tocabi_station
 from diagrams.walking_scenario import WalkingScenario
 from systems.com_trajectory import ComTrajectory
-from systems.cp_mpc import CpMpcController
 from systems.dsp_scaler import DspScaler
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
 from systems.meshcat_recording import MarkerRecorder, start_recording
@@ -195,14 +195,21 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
             gait=s.gait,
             com_height=zc,
             geometry=s.geometry,
-            horizon_samples=s.mpc.horizon_samples,
+            horizon_samples=balance_horizon_samples(method=s.method, mpc=s.mpc, zmp_mpc=s.zmp_mpc),
             sample_time=s.mpc.sample_time,
             params=s.pattern,
         ),
     )
     mpc = add(
         "cp_mpc",
-        CpMpcController(params=s.mpc, com_height=zc, max_footsteps=s.geometry.max_footsteps),
+        make_balance_controller(
+            method=s.method,
+            mpc=s.mpc,
+            cp_feedback=s.cp_feedback,
+            zmp_mpc=s.zmp_mpc,
+            com_height=zc,
+            max_footsteps=s.geometry.max_footsteps,
+        ),
     )
     step = add(
         "stepping",
@@ -217,7 +224,13 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     c(st.GetOutputPort("state"), est.GetInputPort("state"))
     c(st.GetOutputPort("contact_results"), est.GetInputPort("contact_results"))
     for dst in (mpc, step, com):
-        c(est.GetOutputPort("capture_point"), dst.GetInputPort("capture_point"))
+        if dst.HasInputPort("capture_point"):
+            c(est.GetOutputPort("capture_point"), dst.GetInputPort("capture_point"))
+    for port in ("com", "com_velocity"):  # the ZMP-MPC of method 4: the measured CoM x, y
+        if mpc.HasInputPort(port):
+            xy = b.AddNamedSystem(f"{port}_xy", MatrixGain(np.eye(2, 3)))
+            c(est.GetOutputPort(port), xy.get_input_port())
+            c(xy.get_output_port(), mpc.GetInputPort(port))
     c(est.GetOutputPort("com"), com.GetInputPort("com"))
     c(est.GetOutputPort("foot_positions"), gen.GetInputPort("measured_foot_positions"))
     c(est.GetOutputPort("left_foot_wrench"), zmp.GetInputPort("left_foot_wrench"))

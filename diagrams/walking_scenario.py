@@ -4,7 +4,8 @@
 pose, joint PD, pushes, fall detection, visualisation, output_dir) with one sub-config per
 block of the paper's Fig. 1 (each the block's own dataclass, defaults in its module):
 gait (footstep planner), pattern, geometry (support and dF bounds), mpc (CP-MPC),
-stepping (eq. 7), dsp_scaler (eq. 8), swing_foot, zmp_controller, com_trajectory,
+cp_feedback and zmp_mpc (the balance controllers of comparison methods 3 and 4, picked by
+``method``), stepping (eq. 7), dsp_scaler (eq. 8), swing_foot, zmp_controller, com_trajectory,
 whole_body_ik and state_estimator; plus the walking run's own settings below. Two walking
 defaults differ from the blocks' own (reasons at _default_mpc / _default_zmp): mpc.w_step
 0.01 and zmp_controller.ankle_angle_limit 0.05 rad.
@@ -29,8 +30,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import models
+from diagrams.balance_controller import METHOD_CONTROLLERS
 from diagrams.scenario import Scenario, _unwrap_optional, load_typed_yaml
 from systems.com_trajectory import ComTrajectoryParams
+from systems.cp_feedback import CpFeedbackParams
 from systems.cp_mpc import CpMpcParams
 from systems.dsp_scaler import DspScalerParams
 from systems.footstep_planner import GaitParams, plan_footsteps
@@ -43,6 +46,7 @@ from systems.validation import require_choice, require_in_range, require_nonnega
 from systems.velocity_feedforward import MODES as FEEDFORWARD_MODES
 from systems.whole_body_ik import WholeBodyIkParams
 from systems.zmp_controller import ZmpControllerParams
+from systems.zmp_mpc import ZmpMpcParams
 
 
 def _default_mpc() -> CpMpcParams:
@@ -66,10 +70,15 @@ class WalkingScenario(Scenario):
     """Everything a whole-body walking run needs (see the module docstring)."""
 
     name: str = "walk_in_place"
+    # controller variant, a key of diagrams.balance_controller.METHOD_CONTROLLERS; its
+    # switches (dF, stepping weights, DSP scaler) are set by diagrams.sweep_backends.apply_method
+    method: str = "proposed"
     gait: GaitParams = field(default_factory=GaitParams)
     pattern: PatternGeneratorParams = field(default_factory=PatternGeneratorParams)
     geometry: SupportGeometry = field(default_factory=SupportGeometry)
     mpc: CpMpcParams = field(default_factory=lambda: _default_mpc())
+    cp_feedback: CpFeedbackParams = field(default_factory=CpFeedbackParams)  # method 3 [15]
+    zmp_mpc: ZmpMpcParams = field(default_factory=ZmpMpcParams)  # method 4 [21]
     stepping: SteppingParams = field(default_factory=SteppingParams)
     dsp_scaler: DspScalerParams = field(default_factory=DspScalerParams)
     swing_foot: SwingFootParams = field(default_factory=SwingFootParams)
@@ -89,6 +98,7 @@ class WalkingScenario(Scenario):
 
     def validate(self, prefix: str = "scenario", joint_names=None) -> None:
         super().validate(prefix, joint_names=joint_names)
+        require_choice(f"{prefix}.method", self.method, METHOD_CONTROLLERS)
         if self.lipm_height is not None:
             require_in_range(f"{prefix}.lipm_height", self.lipm_height, 0.5, 1.2, unit="m")
         require_nonnegative(f"{prefix}.stand_after_walk", self.stand_after_walk, unit="s")

@@ -11,9 +11,12 @@ import copy
 import numpy as np
 import pytest
 
+from diagrams.sweep_backends import apply_method
 from diagrams.walking import build_walking_simulation, simulate_walking
 from diagrams.walking_report import _phase_intervals, measured_feet, summarise
 from diagrams.walking_scenario import WalkingScenario, load_walking_scenario
+from systems.cp_feedback import CpFeedbackController
+from systems.zmp_mpc import ZmpMpcController
 
 
 def base_scenario(full: bool, *, steps: int) -> WalkingScenario:
@@ -226,3 +229,21 @@ def test_recording_has_the_walking_markers(tmp_path):
     assert ".position" in tracks["/markers/adjusted_step"]
     visible = [v for _, v in tracks["/markers/push"][".visible"]]
     assert True in visible and visible[0] is False and visible[-1] is False  # only while pushed
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["cp_feedback_khadiv", "zmp_mpc_stepping"])
+def test_comparison_methods_walk_on_the_whole_body(method):
+    """Methods 3 and 4 of Fig. 3(b) swap the balance controller of the whole-body loop."""
+    scenario = apply_method(base_scenario(False, steps=3), method)
+    sim = build_walking_simulation(scenario=scenario)
+    block = sim.diagram.GetSubsystemByName("cp_mpc")
+    kind = {"cp_feedback_khadiv": CpFeedbackController, "zmp_mpc_stepping": ZmpMpcController}
+    assert type(block) is kind[method]
+    outcome, log, _ = simulate_walking(sim)
+    assert outcome.survived, str(outcome)
+    summary = summarise(log, measured_feet(log))
+    assert len(summary["landings"]) == 3  # it stepped (landings measured 40-75 mm off F_des:
+    # their stepping keeps moving F_des until the freeze, later than the swing leg follows)
+    lo, hi = summary["pelvis_height_range"]
+    assert 0.85 < lo and hi < 0.97 and summary["max_tilt"] < 0.1
