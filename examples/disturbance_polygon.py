@@ -146,6 +146,13 @@ def main(argv=None) -> int:
                 f"note: {method} {case.name} {d:g} deg fell at the lowest impulse "
                 f"{spec.impulse_low:g} N s (vertex 0)"
             )
+    print("vertices: largest impulse survived / smallest fallen [N s] (force over the push [N])")
+    for (method, case, d), search in outcome.searches.items():
+        lo, hi = search.bracket
+        f = backend.push_duration
+        text = f"{lo:.2f} ({lo / f:.0f} N)" if lo is not None else "none"
+        text += f" / {hi:.2f} ({hi / f:.0f} N)" if hi is not None else " / none"
+        print(f"  {method:18s} {case.name:12s} {d:5.0f} deg: {text}")
     areas = outcome.areas()
     print(f"DP area [(N s)^2] ({len(directions)} directions, tolerance {spec.tolerance:g} N s)")
     print("method".ljust(16) + "".join(c.name.rjust(14) for c in cases))
