@@ -8,9 +8,9 @@ the ZMP-tracking MPC of [21] (``systems/zmp_mpc.py``). The LIPM and the whole-bo
 both build it here, under the name ``cp_mpc``, with the same parameters.
 """
 
-from systems.cp_feedback import CpFeedbackController, CpFeedbackParams
-from systems.cp_mpc import CpMpcController, CpMpcParams
-from systems.zmp_mpc import ZmpMpcController, ZmpMpcParams
+from systems.cp_feedback import CpFeedbackController
+from systems.cp_mpc import CpMpcController
+from systems.zmp_mpc import ZmpMpcController
 
 # method -> balance-controller block (the method names of diagrams.sweep_backends)
 METHOD_CONTROLLERS = {
@@ -23,34 +23,46 @@ METHOD_CONTROLLERS = {
 }
 
 
-def balance_horizon_samples(*, method: str, mpc: CpMpcParams, zmp_mpc: ZmpMpcParams) -> int:
-    """N of the pattern generator's horizon: the ZMP-MPC's own N (2.5 s) or the CP-MPC's."""
-    return (
-        zmp_mpc.horizon_samples if METHOD_CONTROLLERS[method] == "zmp_mpc" else mpc.horizon_samples
-    )
+# (subsystem, output ports) of the balance-control signals both walking diagrams log; the log
+# key is the port name
+CONTROL_LOGGED = {
+    "pattern_generator": (
+        "gait_phase",
+        "cp_reference",
+        "zmp_reference",
+        "com_reference",
+        "support_polygon",
+        "foot_positions",
+    ),
+    "cp_mpc": ("desired_zmp", "footstep_displacement", "cp_end_of_ssp", "mpc_status"),
+    "stepping": ("step_update", "optimal_step", "stepping_status"),
+    "dsp_scaler": ("dsp_time", "dsp_scale"),
+}
 
 
-def make_balance_controller(
-    *,
-    method: str,
-    mpc: CpMpcParams,
-    cp_feedback: CpFeedbackParams,
-    zmp_mpc: ZmpMpcParams,
-    com_height: float,
-    max_footsteps: int,
-):
-    """The block of ``method`` (ports as ``CpMpcController``: input ``horizon`` and
+def balance_horizon_samples(scenario) -> int:
+    """N of the pattern generator's horizon for ``scenario.method``: the ZMP-MPC's own N
+    (2.5 s) or the CP-MPC's. ``scenario``: a LipmScenario or a WalkingScenario."""
+    if METHOD_CONTROLLERS[scenario.method] == "zmp_mpc":
+        return scenario.zmp_mpc.horizon_samples
+    return scenario.mpc.horizon_samples
+
+
+def make_balance_controller(scenario, *, com_height: float):
+    """The block of ``scenario.method`` (its ``mpc``, ``cp_feedback``, ``zmp_mpc`` and
+    ``geometry.max_footsteps``). Ports as ``CpMpcController``: inputs ``horizon`` and
     ``capture_point``, except the ZMP-MPC, which takes ``com`` and ``com_velocity`` (2 each);
-    outputs ``desired_zmp``, ``footstep_displacement``, ``cp_end_of_ssp``, ``mpc_status``)."""
-    kind = METHOD_CONTROLLERS[method]
+    outputs ``desired_zmp``, ``footstep_displacement``, ``cp_end_of_ssp``, ``mpc_status``."""
+    kind = METHOD_CONTROLLERS[scenario.method]
+    m = scenario.geometry.max_footsteps
     if kind == "cp_feedback":
-        return CpFeedbackController(params=cp_feedback, com_height=com_height)
+        return CpFeedbackController(params=scenario.cp_feedback, com_height=com_height)
     if kind == "zmp_mpc":
         return ZmpMpcController(
-            params=zmp_mpc,
-            horizon_samples=zmp_mpc.horizon_samples,
-            sample_time=mpc.sample_time,
+            params=scenario.zmp_mpc,
+            horizon_samples=scenario.zmp_mpc.horizon_samples,
+            sample_time=scenario.mpc.sample_time,
             com_height=com_height,
-            max_footsteps=max_footsteps,
+            max_footsteps=m,
         )
-    return CpMpcController(params=mpc, com_height=com_height, max_footsteps=max_footsteps)
+    return CpMpcController(params=scenario.mpc, com_height=com_height, max_footsteps=m)

@@ -30,6 +30,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
 from diagrams.balance_controller import (
+    CONTROL_LOGGED,
     METHOD_CONTROLLERS,
     balance_horizon_samples,
     make_balance_controller,
@@ -117,25 +118,6 @@ def load_lipm_scenario(path: str) -> LipmScenario:
     return scenario
 
 
-def horizon_samples(scenario: LipmScenario) -> int:
-    """N of the pattern generator's horizon for ``scenario.method``."""
-    return balance_horizon_samples(
-        method=scenario.method, mpc=scenario.mpc, zmp_mpc=scenario.zmp_mpc
-    )
-
-
-def make_scenario_balance_controller(scenario: LipmScenario):
-    """The balance-controller block of ``scenario.method`` (diagrams/balance_controller.py)."""
-    return make_balance_controller(
-        method=scenario.method,
-        mpc=scenario.mpc,
-        cp_feedback=scenario.cp_feedback,
-        zmp_mpc=scenario.zmp_mpc,
-        com_height=scenario.lipm.com_height,
-        max_footsteps=scenario.geometry.max_footsteps,
-    )
-
-
 def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
     """The closed loop. Named systems: pattern_generator, cp_mpc (the balance controller of
     ``scenario.method``), stepping, dsp_scaler, lipm, push; every signal of the contract is
@@ -149,12 +131,12 @@ def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
             gait=scenario.gait,
             com_height=zc,
             geometry=scenario.geometry,
-            horizon_samples=horizon_samples(scenario),
+            horizon_samples=balance_horizon_samples(scenario),
             sample_time=scenario.mpc.sample_time,
             params=scenario.pattern,
         ),
     )
-    mpc = b.AddNamedSystem("cp_mpc", make_scenario_balance_controller(scenario))
+    mpc = b.AddNamedSystem("cp_mpc", make_balance_controller(scenario, com_height=zc))
     step = b.AddNamedSystem(
         "stepping",
         SteppingController(
@@ -183,24 +165,10 @@ def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
     c(step.GetOutputPort("optimal_step"), dsp.GetInputPort("optimal_step"))
     c(dsp.GetOutputPort("dsp_time"), gen.GetInputPort("dsp_time"))
     c(push.GetOutputPort("force"), lipm.GetInputPort("external_force"))
-    for system, ports in [
-        (
-            gen,
-            [
-                "gait_phase",
-                "cp_reference",
-                "zmp_reference",
-                "com_reference",
-                "support_polygon",
-                "foot_positions",
-            ],
-        ),
-        (mpc, ["desired_zmp", "footstep_displacement", "cp_end_of_ssp", "mpc_status"]),
-        (step, ["step_update", "optimal_step", "stepping_status"]),
-        (dsp, ["dsp_time", "dsp_scale"]),
-        (lipm, ["com", "com_velocity", "capture_point", "zmp"]),
-        (push, ["force"]),
-    ]:
+    named = {"pattern_generator": gen, "cp_mpc": mpc, "stepping": step, "dsp_scaler": dsp}
+    logged = [(named[name], ports) for name, ports in CONTROL_LOGGED.items()]
+    logged += [(lipm, ("com", "com_velocity", "capture_point", "zmp")), (push, ("force",))]
+    for system, ports in logged:
         for port in ports:
             sink = LogVectorOutput(system.GetOutputPort(port), b, scenario.log_period)
             sink.set_name(f"log_{port}")

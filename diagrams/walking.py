@@ -36,7 +36,11 @@ from pydrake.systems.primitives import (
 )
 
 import models
-from diagrams.balance_controller import balance_horizon_samples, make_balance_controller
+from diagrams.balance_controller import (
+    CONTROL_LOGGED,
+    balance_horizon_samples,
+    make_balance_controller,
+)
 from diagrams.tocabi_station import TocabiStation, make_tocabi_station
 from diagrams.walking_scenario import WalkingScenario
 from systems.com_trajectory import ComTrajectory
@@ -54,17 +58,7 @@ from systems.zmp_controller import ZmpController
 # (subsystem name, output port) of every logged signal; the log key is the port name, except
 # for the station's "state" (key "plant_state").
 LOGGED = {
-    "pattern_generator": (
-        "gait_phase",
-        "cp_reference",
-        "zmp_reference",
-        "com_reference",
-        "support_polygon",
-        "foot_positions",
-    ),
-    "cp_mpc": ("desired_zmp", "footstep_displacement", "cp_end_of_ssp", "mpc_status"),
-    "stepping": ("step_update", "optimal_step", "stepping_status"),
-    "dsp_scaler": ("dsp_time", "dsp_scale"),
+    **CONTROL_LOGGED,
     "state_estimator": (
         "com",
         "com_velocity",
@@ -195,21 +189,14 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
             gait=s.gait,
             com_height=zc,
             geometry=s.geometry,
-            horizon_samples=balance_horizon_samples(method=s.method, mpc=s.mpc, zmp_mpc=s.zmp_mpc),
+            horizon_samples=balance_horizon_samples(s),
             sample_time=s.mpc.sample_time,
             params=s.pattern,
         ),
     )
     mpc = add(
         "cp_mpc",
-        make_balance_controller(
-            method=s.method,
-            mpc=s.mpc,
-            cp_feedback=s.cp_feedback,
-            zmp_mpc=s.zmp_mpc,
-            com_height=zc,
-            max_footsteps=s.geometry.max_footsteps,
-        ),
+        make_balance_controller(s, com_height=zc),
     )
     step = add(
         "stepping",

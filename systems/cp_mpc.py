@@ -34,6 +34,35 @@ from systems.validation import require_finite, require_in_range, require_positiv
 _log = logging.getLogger(__name__)
 
 
+def osqp_solver(params, *, polishing: bool):
+    """(OsqpSolver, SolverOptions) with ``params``' eps_abs, eps_rel and max_iter, warm
+    starting on (OSQP 1.x option names); shared by the CP-MPC and the ZMP-MPC."""
+    solver, options = OsqpSolver(), SolverOptions()
+    sid = solver.solver_id()
+    for name, value in (
+        ("eps_abs", params.eps_abs),
+        ("eps_rel", params.eps_rel),
+        ("max_iter", int(params.max_iter)),
+        ("polishing", int(polishing)),
+        ("warm_starting", 1),
+        ("verbose", 0),
+    ):
+        options.SetOption(sid, name, value)
+    return solver, options
+
+
+def axis_program(n: int, m: int, hessian):
+    """One axis' QP over z = [ZMP inputs (n); footstep displacements (m)], built once:
+    (prog, z, quadratic cost, ZMP constraint (2n rows, bounds set per solve), dF box)."""
+    prog = MathematicalProgram()
+    z = prog.NewContinuousVariables(n + m, "z")
+    cost = prog.AddQuadraticCost(hessian, np.zeros(n + m), z, is_convex=True)
+    a_p = np.vstack([np.hstack([np.eye(n), np.zeros((n, m))])] * 2)
+    zmp = prog.AddLinearConstraint(a_p, -np.ones(2 * n), np.ones(2 * n), z)
+    step = prog.AddBoundingBoxConstraint(np.zeros(m), np.zeros(m), z[n:])
+    return prog, z, cost, zmp, step
+
+
 @dataclass
 class CpMpcParams:
     """CP-MPC weights, horizon and solver settings (weights start from cpmpc_kw2024)."""
@@ -112,29 +141,8 @@ class CpMpc:
         self.hessian = np.zeros((n + m, n + m))
         self.hessian[:n, :n] = 2.0 * hp
         self.hessian[n:, n:] = 2.0 * params.w_step * np.eye(m)
-        self.solver = OsqpSolver()
-        self.options = SolverOptions()
-        sid = self.solver.solver_id()
-        for name, value in (
-            ("eps_abs", params.eps_abs),
-            ("eps_rel", params.eps_rel),
-            ("max_iter", int(params.max_iter)),
-            ("polishing", 1),
-            ("warm_starting", 1),
-            ("verbose", 0),
-        ):
-            self.options.SetOption(sid, name, value)
-        self._axes = [self._build_axis() for _ in range(2)]
-
-    def _build_axis(self):
-        n, m = self.n, self.m
-        prog = MathematicalProgram()
-        z = prog.NewContinuousVariables(n + m, "z")
-        cost = prog.AddQuadraticCost(self.hessian, np.zeros(n + m), z, is_convex=True)
-        a_p = np.vstack([np.hstack([np.eye(n), np.zeros((n, m))])] * 2)
-        zmp = prog.AddLinearConstraint(a_p, -np.ones(2 * n), np.ones(2 * n), z)
-        step = prog.AddBoundingBoxConstraint(np.zeros(m), np.zeros(m), z[n:])
-        return prog, z, cost, zmp, step
+        self.solver, self.options = osqp_solver(params, polishing=True)
+        self._axes = [axis_program(n, m, self.hessian) for _ in range(2)]
 
     def linear_cost(self, hz: MpcHorizon, xi0: float, p_last: float, axis: int) -> np.ndarray:
         """b of the cost 0.5 z'Qz + b'z for one axis."""

@@ -162,18 +162,16 @@ class StateEstimator:
             p.CalcCenterOfMassTranslationalVelocityInWorld(ctx, *which),
         )
 
-    def ankle_points(self) -> list[np.ndarray]:
-        """World positions of the foot-link origins (the ankle points), left then right."""
-        return [self.plant.EvalBodyPoseInWorld(self._ctx, b).translation() for b in self._feet]
-
-    def sole_points(self) -> list[np.ndarray]:
-        """World positions of the sole points (models.ANKLE_HEIGHT below the ankle along the
-        foot's z axis: the swing-foot and IK reference point), left then right."""
-        out = []
+    def ankle_and_sole_points(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """World positions of the foot-link origins (the ankle points) and of the sole points
+        (models.ANKLE_HEIGHT below the ankle along the foot's z axis: the swing-foot and IK
+        reference point), each left then right; one pose evaluation per foot."""
+        ankles, soles = [], []
         for b in self._feet:
             X = self.plant.EvalBodyPoseInWorld(self._ctx, b)
-            out.append(X.translation() - models.ANKLE_HEIGHT * X.rotation().matrix()[:, 2])
-        return out
+            ankles.append(X.translation())
+            soles.append(X.translation() - models.ANKLE_HEIGHT * X.rotation().matrix()[:, 2])
+        return ankles, soles
 
     def foot_wrenches(self, contact_results, ankle_points) -> list[np.ndarray]:
         """Each foot's contact wrench (6: torque, force; world axes) about its ankle point."""
@@ -217,7 +215,7 @@ class StateEstimator:
         p = self.params
         self.set_state(x)
         c, cdot = self.com()
-        ankles = self.ankle_points()
+        ankles, soles = self.ankle_and_sole_points()
         wrenches = self.foot_wrenches(contact_results, ankles)
         cops = []
         for k in range(2):
@@ -238,7 +236,6 @@ class StateEstimator:
         )
         if zmp is None:  # airborne: the CoM ground projection
             zmp = c[:2].copy()
-        soles = self.sole_points()
         return {
             "com": c,
             "com_velocity": cdot,

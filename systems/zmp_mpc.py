@@ -34,11 +34,17 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 from pydrake.systems.framework import LeafSystem
 
 from systems.capture_point import natural_frequency
-from systems.cp_mpc import CpMpc, CpMpcPlan, declare_plan_state_and_outputs, solve_axes
+from systems.cp_mpc import (
+    CpMpc,
+    CpMpcPlan,
+    axis_program,
+    declare_plan_state_and_outputs,
+    osqp_solver,
+    solve_axes,
+)
 from systems.mpc_horizon import MpcHorizon
 from systems.validation import require_finite, require_in_range, require_positive
 
@@ -113,29 +119,9 @@ class ZmpMpc:
         self.j_z = u_of_z[1:]  # J = J_z Z + J_s s
         self.j_s = -(u_of_z @ self.z_s)[1:]
         self._u_of_z = u_of_z
-        self.solver = OsqpSolver()
-        self.options = SolverOptions()
-        sid = self.solver.solver_id()
-        for name, value in (
-            ("eps_abs", params.eps_abs),
-            ("eps_rel", params.eps_rel),
-            ("max_iter", int(params.max_iter)),
-            ("polishing", 0),  # OSQP prints "polishing not needed" when nothing is active
-            ("warm_starting", 1),
-            ("verbose", 0),
-        ):
-            self.options.SetOption(sid, name, value)
-        self._axes = [self._build_axis() for _ in range(2)]
-
-    def _build_axis(self):
-        n, m = self.n, self.m
-        prog = MathematicalProgram()
-        z = prog.NewContinuousVariables(n + m, "z")
-        cost = prog.AddQuadraticCost(np.eye(n + m), np.zeros(n + m), z, is_convex=True)
-        a_p = np.vstack([np.hstack([np.eye(n), np.zeros((n, m))])] * 2)
-        zmp = prog.AddLinearConstraint(a_p, -np.ones(2 * n), np.ones(2 * n), z)
-        step = prog.AddBoundingBoxConstraint(np.zeros(m), np.zeros(m), z[n:])
-        return prog, z, cost, zmp, step
+        # no polishing: OSQP prints "polishing not needed" when nothing is active
+        self.solver, self.options = osqp_solver(params, polishing=False)
+        self._axes = [axis_program(self.n, self.m, np.eye(self.n + self.m)) for _ in range(2)]
 
     def cost(self, hz: MpcHorizon, state, axis: int):
         """(Q, b) of the cost 0.5 z'Qz + b'z for one axis; ``state`` = (c, c_dot)."""
