@@ -220,6 +220,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
             c(xy.get_output_port(), mpc.GetInputPort(port))
     c(est.GetOutputPort("com"), com.GetInputPort("com"))
     c(est.GetOutputPort("foot_positions"), gen.GetInputPort("measured_foot_positions"))
+    c(est.GetOutputPort("normal_forces"), gen.GetInputPort("foot_normal_forces"))
     c(est.GetOutputPort("left_foot_wrench"), zmp.GetInputPort("left_foot_wrench"))
     c(est.GetOutputPort("right_foot_wrench"), zmp.GetInputPort("right_foot_wrench"))
     c(gen.GetOutputPort("horizon"), mpc.GetInputPort("horizon"))

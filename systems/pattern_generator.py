@@ -26,6 +26,14 @@ the CP reference and the held feet then refer to the real support foot, so the I
 try to stretch the legs between a planned and a real foothold (which slides the lighter foot).
 Unconnected (the LIPM, whose feet land exactly): the plan is kept.
 
+Early touchdown (optional input ``foot_normal_forces``, 2: left, right normal force from the
+state estimator): when the swing foot of SSP k carries more than ``early_touchdown_force``
+after ``early_touchdown_phase`` of its T_ssp and more than ``early_touchdown_margin`` before
+it, SSP k ends at once (T_ssp = the time spent) and
+its landing follows the measured foot through the DSP. After a push the pelvis may pitch so
+that the recovery step's heel reaches the ground before T_ssp; without this the foot stays
+"swinging" on the ground, the IK keeps driving it along the swing and the stance foot slides.
+
 The MPC horizon (``horizon`` output, an ``MpcHorizon``): xi_ref, p_ref, the ZMP bounds per
 sample from the support-foot geometry (``SupportGeometry``), the selection matrix S_f of eq. (6)
 and the dF bounds; see ``build_horizon``.
@@ -79,6 +87,19 @@ class PatternGeneratorParams:
     # compliance, which the stance leg takes back when loaded (measured: landings within
     # 3.6 mm of F_des this way, 5-10 mm when every landing is re-based on the measured one)
     measured_landing_threshold: float = 0.015
+    # True: an SSP ends as soon as its swing foot carries more than early_touchdown_force
+    # (input foot_normal_forces, when connected) once early_touchdown_phase of its T_ssp has
+    # passed, and its landing then follows the measured foot; False: the SSP runs to T_ssp
+    early_touchdown: bool = True
+    # N, normal force on the swing foot that counts as a touchdown (the robot weighs ~940 N;
+    # a swing foot brushing the ground stays far below)
+    early_touchdown_force: float = 150.0
+    # -, fraction of the SSP's T_ssp in force after which a touchdown ends the SSP
+    early_touchdown_phase: float = 0.5
+    # s, a touchdown with less than this left of T_ssp is the landing itself and the SSP runs
+    # to T_ssp (walking in place the swing foot is loaded 10-30 ms before T_ssp: ending those
+    # SSPs would re-time every step of an undisturbed walk)
+    early_touchdown_margin: float = 0.05
 
     def validate(self, prefix: str = "pattern") -> None:
         require_positive(f"{prefix}.update_period", self.update_period, unit="s")
@@ -90,6 +111,13 @@ class PatternGeneratorParams:
             0.0,
             0.2,
             unit="m",
+        )
+        require_in_range(
+            f"{prefix}.early_touchdown_force", self.early_touchdown_force, 20.0, 2000.0, unit="N"
+        )
+        require_in_range(f"{prefix}.early_touchdown_phase", self.early_touchdown_phase, 0.2, 1.0)
+        require_in_range(
+            f"{prefix}.early_touchdown_margin", self.early_touchdown_margin, 0.0, 0.3, unit="s"
         )
 
 
@@ -221,8 +249,19 @@ class WalkingPattern:
         return True
 
     def update(
-        self, st: PatternState, t: float, step_update=None, dsp_time=None, measured_feet=None
+        self,
+        st: PatternState,
+        t: float,
+        step_update=None,
+        dsp_time=None,
+        measured_feet=None,
+        normal_forces=None,
     ) -> PatternState:
+        """The state at time t from st and the inputs (None: not connected); st is not changed.
+
+        step_update (3: F_des x, y, T_ssp_des), dsp_time (1: T_dsp after the current SSP),
+        measured_feet (4: left x, y, right x, y of the soles), normal_forces (2: left, right
+        contact normal force [N]; ends the SSP on an early touchdown of its swing foot)."""
         new = copy.deepcopy(st)
         _, xi = self.evaluate(st, [st.com_time, t])
         new.com = integrate_com_linear_cp(st.com, xi[0], xi[1], self.omega, t - st.com_time)
@@ -258,9 +297,28 @@ class WalkingPattern:
             if abs(d - s.t_dsp_after[q]) > 1e-7:
                 s.t_dsp_after[q] = d
                 changed = True
+        if (
+            normal_forces is not None
+            and self.params.early_touchdown
+            and self._touched_down(s, q, t_in, normal_forces)
+        ):
+            s.t_ssp[q] = t_in  # the SSP ends now: the DSP after it starts at t
+            if measured_feet is not None:
+                new.measured_landings = q  # the DSP follows where the foot came down
+            changed = True
         if changed:
             new._segments = None
         return new
+
+    def _touched_down(self, s: GaitSchedule, q: int, t_in: float, normal_forces) -> bool:
+        """True if the swing foot of SSP q is loaded (early touchdown) late enough in the SSP."""
+        p = self.params
+        f = np.asarray(normal_forces, dtype=float)
+        require_finite("foot_normal_forces", f)
+        swing_force = f[1] if s.support_side[q] > 0 else f[0]  # left support: the right swings
+        t_ssp = s.t_ssp[q]
+        early = p.early_touchdown_phase * t_ssp <= t_in < t_ssp - p.early_touchdown_margin
+        return early and swing_force > p.early_touchdown_force
 
     def reference_landing(self, st: PatternState, q: int) -> np.ndarray:
         """F_ref of SSP q (0-based): the planner's landing, re-based on the support foot in force
@@ -320,8 +378,8 @@ class WalkingPattern:
 
 class WalkingPatternGenerator(LeafSystem):
     """LeafSystem adapter. Inputs ``step_update`` (3), ``dsp_time`` (1),
-    ``measured_foot_positions`` (4, optional); outputs per the contract
-    (``gait_phase`` (8), ``cp_reference``, ``zmp_reference``, ``com_reference``,
+    ``measured_foot_positions`` (4, optional), ``foot_normal_forces`` (2, optional); outputs
+    per the contract (``gait_phase`` (8), ``cp_reference``, ``zmp_reference``, ``com_reference``,
     ``com_velocity_reference``, ``support_polygon`` (4), ``foot_positions`` (4)) and
     ``horizon`` (abstract ``MpcHorizon`` for the CP-MPC)."""
 
@@ -344,6 +402,7 @@ class WalkingPatternGenerator(LeafSystem):
         self._step_in = self.DeclareVectorInputPort("step_update", 3)
         self._dsp_in = self.DeclareVectorInputPort("dsp_time", 1)
         self._feet_in = self.DeclareVectorInputPort("measured_foot_positions", 4)
+        self._forces_in = self.DeclareVectorInputPort("foot_normal_forces", 2)
         self._state = self.DeclareAbstractState(AbstractValue.Make(self.core.initial_state()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             self.core.params.update_period, 0.0, self._do_update
@@ -391,7 +450,8 @@ class WalkingPatternGenerator(LeafSystem):
         feet = None
         if self.core.params.measured_landings and self._feet_in.HasValue(context):
             feet = self._feet_in.Eval(context)
-        new = self.core.update(st, context.get_time(), step, dsp, feet)
+        forces = self._forces_in.Eval(context) if self._forces_in.HasValue(context) else None
+        new = self.core.update(st, context.get_time(), step, dsp, feet, forces)
         state.get_mutable_abstract_state(self._state).set_value(new)
 
     def pattern_state(self, context) -> PatternState:

@@ -247,6 +247,7 @@ class StateEstimator:
             "right_cop": cops[1],
             "zmp": zmp,
             "contact": np.array([float(w[5] > p.contact_force_threshold) for w in wrenches]),
+            "normal_forces": np.array([wrenches[0][5], wrenches[1][5]]),
         }
 
 
@@ -260,6 +261,7 @@ OUTPUT_SIZES = {
     "right_cop": 2,
     "zmp": 2,
     "contact": 2,
+    "normal_forces": 2,
     "foot_positions": 4,
 }
 
@@ -274,7 +276,8 @@ class StateEstimatorSystem(LeafSystem):
     the ankle point, world axes), `left_cop`, `right_cop` (2 each, ground plane; a foot under
     `min_cop_normal_force` reports its ankle's ground projection), `zmp` (2; the CoM ground
     projection when airborne), `contact` (2: left, right, 1.0 if normal force > threshold),
-    `foot_positions` (4: left x, y, right x, y of the sole points, measured).
+    `normal_forces` (2: left, right contact normal force f_z [N]), `foot_positions` (4: left
+    x, y, right x, y of the sole points, measured).
     All outputs come from one cache entry (computed once per state and contact results).
     """
 

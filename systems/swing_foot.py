@@ -26,6 +26,9 @@ T_ssp^opt from the stepping controller, eq. (7), changing during the swing.
   monotone (T_ssp lengthened a lot late in the swing), s is re-timed linearly instead
   (z continuous, zdot jumps). Either way s stays in [0, 1], so z >= stance_z.
 - orientation: flat (roll = pitch = 0), yaw held at `foot_yaw`.
+- landing: when the SSP ends (gait_phase turns to DSP) the swing foot is held where it was
+  last commanded, on the ground: F_des after a full swing; short of it when the SSP ended
+  early (the pattern generator ends it on an early touchdown), so the target does not jump.
 - feet hold still in DSP; the support foot holds still in SSP, except that a foot on the
   ground moves (at most `foothold_follow_speed`) to the foothold the pattern generator reports
   in `foot_positions`, which is the MEASURED landing once the DSP has begun (see
@@ -130,7 +133,8 @@ class _I:
     T = 20  # its end time (T_ssp)
     S0 = 21  # height phase at T0
     SD0 = 22  # height phase rate ds/dt at T0
-    SIZE = 23
+    LAST_T = 23  # time in SSP of the last update during the swing
+    SIZE = 24
 
 
 def cubic_hermite(p0, v0, p1, v1, t0: float, t1: float, t: float):
@@ -225,9 +229,17 @@ class SwingFootCore:
         k = int(round(gait_phase[1]))
         t = float(gait_phase[2])
         if x[_I.ACTIVE] > 0.5 and (not is_ssp or k != int(x[_I.K])):
-            # Landing: the swing ends on its target, on the ground.
+            # Landing: the swing ends where it was last commanded (its target, F_des, when it
+            # ran to T_ssp; short of it when the SSP ended early), on the ground.
             held = _I.HELD_R if x[_I.RIGHT] > 0.5 else _I.HELD_L
-            x[held] = [x[_I.TARGET][0], x[_I.TARGET][1], p.stance_z]
+            t_last = min(max(x[_I.LAST_T], x[_I.T0]), x[_I.T])
+            if t_last >= self._xy_end(x) - 2.0 * p.control_period:  # ran to its end
+                xy = x[_I.TARGET]
+            else:
+                xy, _, _ = cubic_hermite(
+                    x[_I.P0], x[_I.V0], x[_I.TARGET], np.zeros(2), x[_I.T0], self._xy_end(x), t_last
+                )
+            x[held] = [xy[0], xy[1], p.stance_z]
             x[_I.ACTIVE] = 0.0
         if follow:  # feet on the ground move to the generator's footholds, rate-limited
             swing_side = (k % 2 == 1) if is_ssp else None  # True: the right foot swings
@@ -256,7 +268,9 @@ class SwingFootCore:
             x[_I.TARGET] = target_xy
             x[_I.T] = max(float(landing_time), t + lock, lock)
             x[_I.SD0] = 1.0 / x[_I.T]
+            x[_I.LAST_T] = t
             return x
+        x[_I.LAST_T] = t
         tol = p.retarget_tolerance
         changed = (
             abs(target_xy[0] - x[18]) > tol

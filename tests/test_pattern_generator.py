@@ -5,7 +5,12 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from systems.footstep_planner import GaitParams
-from systems.pattern_generator import SupportGeometry, WalkingPattern, WalkingPatternGenerator
+from systems.pattern_generator import (
+    PatternGeneratorParams,
+    SupportGeometry,
+    WalkingPattern,
+    WalkingPatternGenerator,
+)
 
 ZC = 0.89
 
@@ -160,3 +165,59 @@ def test_a_missed_landing_replaces_the_plan_and_rebases_later_footholds(core):
     np.testing.assert_allclose(near.schedule.landing_pos[4], planned)
     with pytest.raises(ValueError, match="measured_foot_positions"):
         core.update(st, t, measured_feet=[np.nan, 0.0, 0.0, 0.0])
+
+
+def test_an_early_touchdown_ends_the_ssp_and_the_landing_follows_the_foot(core):
+    st = core.initial_state()
+    start5, t_ssp = core.nominal.ssp_start_time(5), core.nominal.t_ssp[4]
+    t = 0.0
+    while t < start5 + 0.4 * t_ssp - 1e-9:  # into SSP 5 (left support: the right foot swings)
+        t = round(t + 0.002, 6)
+        st = core.update(st, t)
+    left = st.schedule.support_pos[4].copy()
+    planned = st.schedule.landing_pos[4].copy()
+    down = planned + [-0.04, 0.0]  # where the heel came down, 4 cm short of the plan
+    feet = [*left, *down]
+    loaded = [700.0, 300.0]  # 300 N on the swing (right) foot
+    # too early in the SSP (40 % of T_ssp < early_touchdown_phase 50 %): the swing goes on
+    early = core.update(st, t, measured_feet=feet, normal_forces=loaded)
+    assert core.phase(early.schedule, t)[0]
+    assert early.schedule.t_ssp[4] == pytest.approx(t_ssp)
+    while t < start5 + 0.7 * t_ssp - 1e-9:
+        t = round(t + 0.002, 6)
+        st = core.update(st, t)
+    # a foot brushing the ground (100 N < early_touchdown_force 150 N) does not end it
+    brush = core.update(st, t, measured_feet=feet, normal_forces=[840.0, 100.0])
+    assert core.phase(brush.schedule, t)[0]
+    # the support foot's load does not count: only the swing foot's
+    support_only = core.update(st, t, measured_feet=feet, normal_forces=[940.0, 0.0])
+    assert core.phase(support_only.schedule, t)[0]
+    # loaded at 70 % of T_ssp: the SSP ends now and the DSP follows the measured foot
+    new = core.update(st, t, measured_feet=feet, normal_forces=loaded)
+    is_ssp, q, t_in = core.phase(new.schedule, t)
+    assert (is_ssp, q, t_in) == (False, 4, pytest.approx(0.0))
+    assert new.schedule.t_ssp[4] == pytest.approx(t - start5)
+    t2 = round(t + 0.002, 6)
+    after = core.update(new, t2, measured_feet=feet, normal_forces=loaded)
+    np.testing.assert_allclose(after.schedule.landing_pos[4], down)
+    np.testing.assert_allclose(core.feet(after, t2)[1], down)
+    # the next SSP starts after the nominal DSP from the early touchdown
+    np.testing.assert_allclose(
+        after.schedule.ssp_start_time(6), t + after.schedule.t_dsp_after[4], atol=1e-9
+    )
+    # off (or not connected): the SSP runs to its T_ssp
+    assert core.phase(core.update(st, t, measured_feet=feet).schedule, t)[0]
+    # loaded in the last early_touchdown_margin (50 ms) of T_ssp: that is the landing itself
+    late = st
+    while late.com_time < start5 + t_ssp - 0.03 - 1e-9:
+        late = core.update(late, round(late.com_time + 0.002, 6))
+    tl = late.com_time
+    kept = core.update(late, tl, measured_feet=feet, normal_forces=loaded)
+    assert core.phase(kept.schedule, tl)[0]
+    assert kept.schedule.t_ssp[4] == pytest.approx(t_ssp)
+    off = WalkingPattern(
+        gait=GaitParams(), com_height=ZC, params=PatternGeneratorParams(early_touchdown=False)
+    )
+    assert core.phase(off.update(st, t, measured_feet=feet, normal_forces=loaded).schedule, t)[0]
+    with pytest.raises(ValueError, match="foot_normal_forces"):
+        core.update(st, t, normal_forces=[np.nan, 0.0])

@@ -115,6 +115,7 @@ def test_standing_robot_weight_zmp_and_cp():
     mass = plant.CalcTotalMass(plant.GetMyContextFromRoot(ctx))
     fz = out["left_foot_wrench"][5] + out["right_foot_wrench"][5]
     assert abs(fz - mass * G) < 0.02 * mass * G, (fz, mass * G)
+    np.testing.assert_allclose(out["normal_forces"].sum(), fz, rtol=1e-12)
     assert np.linalg.norm(out["com_velocity"]) < 2e-3  # it is really at rest
     np.testing.assert_allclose(out["zmp"], out["com"][:2], atol=0.01)
     np.testing.assert_allclose(out["capture_point"], out["com"][:2], atol=0.005)
@@ -169,6 +170,7 @@ def test_airborne_robot_reports_no_contact_and_safe_fallbacks():
     est_ctx = estimator.GetMyContextFromRoot(ctx)
     out = {name: estimator.GetOutputPort(name).Eval(est_ctx).copy() for name in OUTPUT_SIZES}
     np.testing.assert_array_equal(out["contact"], [0.0, 0.0])
+    np.testing.assert_array_equal(out["normal_forces"], [0.0, 0.0])
     np.testing.assert_array_equal(out["left_foot_wrench"], np.zeros(6))
     np.testing.assert_array_equal(out["right_foot_wrench"], np.zeros(6))
     np.testing.assert_allclose(out["zmp"], out["com"][:2])

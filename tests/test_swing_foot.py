@@ -285,3 +285,18 @@ def test_feet_on_the_ground_follow_the_footholds_at_the_rate_limit():
     for i in range(50):
         y = hold.advance(y, gait(i * DT, ssp=False, T=T), target, T, feet)
     np.testing.assert_allclose(hold.evaluate(y, 0.0)[10:12], target)
+
+
+def test_a_swing_ended_early_lands_where_it_was_commanded():
+    core = SwingFootCore(params=SwingFootParams(foothold_follow_speed=0.0))
+    target, T = np.array([0.08, -0.14]), 0.6
+    n_end = int(round(0.45 / DT))  # the SSP ends at 0.45 s of 0.6 s (early touchdown)
+    x = core.initial_state()
+    for i in range(n_end + 1):
+        x = core.advance(x, gait(i * DT, T=T), target, T, FEET)
+    commanded = core.evaluate(x, n_end * DT)[10:13]
+    assert np.linalg.norm(commanded[:2] - target) > 0.005  # still on its way, in the air
+    assert commanded[2] > 0.005
+    x = core.advance(x, gait(0.0, ssp=False, T=T), target, T, FEET)
+    # held at the last commanded x, y (no jump to F_des), on the ground
+    np.testing.assert_allclose(core.evaluate(x, 0.0)[10:13], [*commanded[:2], 0.0], atol=1e-12)
