@@ -27,9 +27,9 @@ try to stretch the legs between a planned and a real foothold (which slides the 
 Unconnected (the LIPM, whose feet land exactly): the plan is kept.
 
 Early touchdown (optional input ``foot_normal_forces``, 2: left, right normal force from the
-state estimator): when the swing foot of SSP k carries more than ``early_touchdown_force``
-after ``early_touchdown_phase`` of its T_ssp and more than ``early_touchdown_margin`` before
-it, SSP k ends at once (T_ssp = the time spent) and
+state estimator): when the swing foot of SSP k has carried more than ``early_touchdown_force``
+for ``early_touchdown_hold``, after ``early_touchdown_phase`` of its T_ssp and more than
+``early_touchdown_margin`` before it, SSP k ends at once (T_ssp = the time spent) and
 its landing follows the measured foot through the DSP. After a push the pelvis may pitch so
 that the recovery step's heel reaches the ground before T_ssp; without this the foot stays
 "swinging" on the ground, the IK keeps driving it along the swing and the stance foot slides.
@@ -100,6 +100,10 @@ class PatternGeneratorParams:
     # to T_ssp (walking in place the swing foot is loaded 10-30 ms before T_ssp: ending those
     # SSPs would re-time every step of an undisturbed walk)
     early_touchdown_margin: float = 0.05
+    # s, the swing foot must stay loaded this long: a foot coming down fast hits the ground
+    # (1.6-1.9 kN for < 10 ms measured after a push) and bounces off; that impact alone is not
+    # a touchdown
+    early_touchdown_hold: float = 0.01
 
     def validate(self, prefix: str = "pattern") -> None:
         require_positive(f"{prefix}.update_period", self.update_period, unit="s")
@@ -119,6 +123,9 @@ class PatternGeneratorParams:
         require_in_range(
             f"{prefix}.early_touchdown_margin", self.early_touchdown_margin, 0.0, 0.3, unit="s"
         )
+        require_in_range(
+            f"{prefix}.early_touchdown_hold", self.early_touchdown_hold, 0.0, 0.1, unit="s"
+        )
 
 
 class PatternState:
@@ -130,6 +137,7 @@ class PatternState:
         self.com = np.asarray(com, dtype=float).copy()
         self.com_time = float(com_time)
         self.measured_landings = -1  # the SSP whose landing follows the measured foot
+        self.swing_loaded_since = None  # (SSP, time [s]) since when its swing foot is loaded
         self._segments = None
         self._starts = None
 
@@ -141,6 +149,7 @@ class PatternState:
             com_time=self.com_time,
         )
         out.measured_landings = self.measured_landings
+        out.swing_loaded_since = self.swing_loaded_since
         out._segments = self._segments
         out._starts = self._starts
         return out
@@ -300,7 +309,7 @@ class WalkingPattern:
         if (
             normal_forces is not None
             and self.params.early_touchdown
-            and self._touched_down(s, q, t_in, normal_forces)
+            and self._touched_down(st, new, q, t, t_in, normal_forces)
         ):
             s.t_ssp[q] = t_in  # the SSP ends now: the DSP after it starts at t
             if measured_feet is not None:
@@ -310,15 +319,24 @@ class WalkingPattern:
             new._segments = None
         return new
 
-    def _touched_down(self, s: GaitSchedule, q: int, t_in: float, normal_forces) -> bool:
-        """True if the swing foot of SSP q is loaded (early touchdown) late enough in the SSP."""
+    def _touched_down(self, st, new, q: int, t: float, t_in: float, normal_forces) -> bool:
+        """True if the swing foot of SSP q has been loaded for early_touchdown_hold, inside the
+        early-touchdown window of the SSP (records since when it is loaded in ``new``)."""
         p = self.params
+        s = new.schedule
         f = np.asarray(normal_forces, dtype=float)
         require_finite("foot_normal_forces", f)
         swing_force = f[1] if s.support_side[q] > 0 else f[0]  # left support: the right swings
         t_ssp = s.t_ssp[q]
         early = p.early_touchdown_phase * t_ssp <= t_in < t_ssp - p.early_touchdown_margin
-        return early and swing_force > p.early_touchdown_force
+        if not (early and swing_force > p.early_touchdown_force):
+            new.swing_loaded_since = None
+            return False
+        since = st.swing_loaded_since
+        if since is None or since[0] != q:
+            since = (q, t)
+        new.swing_loaded_since = since
+        return t - since[1] >= p.early_touchdown_hold - 1e-9
 
     def reference_landing(self, st: PatternState, q: int) -> np.ndarray:
         """F_ref of SSP q (0-based): the planner's landing, re-based on the support foot in force

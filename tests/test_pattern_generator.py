@@ -192,8 +192,21 @@ def test_an_early_touchdown_ends_the_ssp_and_the_landing_follows_the_foot(core):
     # the support foot's load does not count: only the swing foot's
     support_only = core.update(st, t, measured_feet=feet, normal_forces=[940.0, 0.0])
     assert core.phase(support_only.schedule, t)[0]
-    # loaded at 70 % of T_ssp: the SSP ends now and the DSP follows the measured foot
-    new = core.update(st, t, measured_feet=feet, normal_forces=loaded)
+    # an impact (loaded for one 2 ms sample, then bounced off) does not end it
+    hit = core.update(st, t, measured_feet=feet, normal_forces=loaded)
+    assert core.phase(hit.schedule, t)[0]
+    t_hit = round(t + 0.002, 6)
+    bounced = core.update(hit, t_hit, measured_feet=feet, normal_forces=[940.0, 0.0])
+    assert core.phase(bounced.schedule, t_hit)[0]
+    # loaded from 70 % of T_ssp on for early_touchdown_hold (10 ms): the SSP ends then and the
+    # DSP follows the measured foot
+    new, t_load = st, t
+    while core.phase(new.schedule, t)[0]:
+        assert t - t_load < 0.01 + 1e-9
+        new = core.update(new, t, measured_feet=feet, normal_forces=loaded)
+        if core.phase(new.schedule, t)[0]:
+            t = round(t + 0.002, 6)
+    assert t - t_load == pytest.approx(0.01)
     is_ssp, q, t_in = core.phase(new.schedule, t)
     assert (is_ssp, q, t_in) == (False, 4, pytest.approx(0.0))
     assert new.schedule.t_ssp[4] == pytest.approx(t - start5)
@@ -209,12 +222,13 @@ def test_an_early_touchdown_ends_the_ssp_and_the_landing_follows_the_foot(core):
     assert core.phase(core.update(st, t, measured_feet=feet).schedule, t)[0]
     # loaded in the last early_touchdown_margin (50 ms) of T_ssp: that is the landing itself
     late = st
-    while late.com_time < start5 + t_ssp - 0.03 - 1e-9:
+    while late.com_time < start5 + t_ssp - 0.04 - 1e-9:
         late = core.update(late, round(late.com_time + 0.002, 6))
-    tl = late.com_time
-    kept = core.update(late, tl, measured_feet=feet, normal_forces=loaded)
-    assert core.phase(kept.schedule, tl)[0]
-    assert kept.schedule.t_ssp[4] == pytest.approx(t_ssp)
+    for _ in range(10):  # loaded for 20 ms, from 40 ms before T_ssp
+        tl = round(late.com_time + 0.002, 6)
+        late = core.update(late, tl, measured_feet=feet, normal_forces=loaded)
+        assert core.phase(late.schedule, tl)[0]
+    assert late.schedule.t_ssp[4] == pytest.approx(t_ssp)
     off = WalkingPattern(
         gait=GaitParams(), com_height=ZC, params=PatternGeneratorParams(early_touchdown=False)
     )
