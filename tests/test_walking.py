@@ -94,6 +94,10 @@ def test_walks_in_place_and_lands_on_the_plan(walk, full_run):
     assert np.all(err < 0.05), err
     lift = np.maximum(log["left_foot_pose"][:, 2], log["right_foot_pose"][:, 2]).max()
     assert lift > 0.04
+    # no early touchdown in an undisturbed walk: every SSP runs its 0.6 s (log period 5 ms)
+    for k, t_start, t_end, _ in _phase_intervals(log):
+        if k >= 1:
+            assert abs((t_end - t_start) - 0.6) < 0.0101, (k, t_end - t_start)
 
 
 @pytest.mark.slow
@@ -105,6 +109,19 @@ def test_fig3a_push_is_survived_by_stepping_back(early_push):
     # the swing foot of the pushed SSP lands behind the plan: a step back
     assert after[0]["measured"][0] < -0.05, after[0]
     assert np.min(log["footstep_displacement"][:, 0]) < -0.05  # dF_x,1 moved the step back
+    # the recovery step's heel came down early: the pushed SSP ended on that touchdown, well
+    # before its T_ssp, with the swing (right) foot loaded
+    t = log["time"]
+    for k, t_start, t_end, _ in _phase_intervals(log):
+        if t_start <= t0 < t_end:
+            in_ssp = (t >= t_start) & (t < t_end)
+            t_ssp = log["gait_phase"][in_ssp][-1, 3]  # the T_ssp in force as it ended
+            assert t_end - t_start < t_ssp - 0.05, (k, t_end - t_start, t_ssp)
+            near = (t >= t_end - 0.015) & (t <= t_end + 0.005)
+            assert log["right_foot_wrench"][near, 5].max() > 150.0
+            break
+    else:
+        raise AssertionError("no completed SSP contains the push")
 
 
 @pytest.mark.slow
