@@ -35,6 +35,7 @@ from diagrams.balance_controller import (
     balance_horizon_samples,
     make_balance_controller,
 )
+from systems.capture_point import cp_distance_outside
 from systems.cp_feedback import CpFeedbackParams
 from systems.cp_mpc import CpMpcParams
 from systems.dsp_scaler import DspScaler, DspScalerParams
@@ -118,6 +119,14 @@ def load_lipm_scenario(path: str) -> LipmScenario:
     return scenario
 
 
+# (subsystem, output ports) of every logged signal; the log key is the port name
+LIPM_LOGGED = {
+    **CONTROL_LOGGED,
+    "lipm": ("com", "com_velocity", "capture_point", "zmp"),
+    "push": ("force",),
+}
+
+
 def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
     """The closed loop. Named systems: pattern_generator, cp_mpc (the balance controller of
     ``scenario.method``), stepping, dsp_scaler, lipm, push; every signal of the contract is
@@ -166,11 +175,10 @@ def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
     c(dsp.GetOutputPort("dsp_time"), gen.GetInputPort("dsp_time"))
     c(push.GetOutputPort("force"), lipm.GetInputPort("external_force"))
     named = {"pattern_generator": gen, "cp_mpc": mpc, "stepping": step, "dsp_scaler": dsp}
-    logged = [(named[name], ports) for name, ports in CONTROL_LOGGED.items()]
-    logged += [(lipm, ("com", "com_velocity", "capture_point", "zmp")), (push, ("force",))]
-    for system, ports in logged:
+    named.update(lipm=lipm, push=push)
+    for name, ports in LIPM_LOGGED.items():
         for port in ports:
-            sink = LogVectorOutput(system.GetOutputPort(port), b, scenario.log_period)
+            sink = LogVectorOutput(named[name].GetOutputPort(port), b, scenario.log_period)
             sink.set_name(f"log_{port}")
     diagram = b.Build()
     diagram.set_name("lipm_walking")
@@ -187,13 +195,6 @@ class LipmResult:
     mpc_solve_times: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # wall [s]
     mpc_solve_cpu_times: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # CPU [s]
     mpc_failures: int = 0
-
-
-def cp_distance_outside(cp, polygon) -> float:
-    """Distance [m] of the CP outside the box (x_min, x_max, y_min, y_max); 0 inside."""
-    dx = max(polygon[0] - cp[0], 0.0, cp[0] - polygon[1])
-    dy = max(polygon[2] - cp[1], 0.0, cp[1] - polygon[3])
-    return float(np.hypot(dx, dy))
 
 
 def simulate_lipm(scenario: LipmScenario) -> LipmResult:
@@ -224,28 +225,7 @@ def simulate_lipm(scenario: LipmScenario) -> LipmResult:
     t_end = scenario.end_time()
     sim.AdvanceTo(t_end)
     log = {}
-    for name in (
-        "gait_phase",
-        "cp_reference",
-        "zmp_reference",
-        "com_reference",
-        "support_polygon",
-        "foot_positions",
-        "desired_zmp",
-        "footstep_displacement",
-        "cp_end_of_ssp",
-        "mpc_status",
-        "step_update",
-        "optimal_step",
-        "stepping_status",
-        "dsp_time",
-        "dsp_scale",
-        "com",
-        "com_velocity",
-        "capture_point",
-        "zmp",
-        "force",
-    ):
+    for name in (port for ports in LIPM_LOGGED.values() for port in ports):
         sink = diagram.GetSubsystemByName(f"log_{name}")
         data = sink.FindLog(ctx)
         log[name] = data.data().T.copy()

@@ -224,7 +224,8 @@ class LipmBackend(ScenarioBackend):
         from pydrake.systems.analysis import Simulator
         from pydrake.systems.framework import EventStatus
 
-        from diagrams.lipm_walking import cp_distance_outside, make_lipm_walking_diagram
+        from diagrams.lipm_walking import make_lipm_walking_diagram
+        from systems.capture_point import cp_distance_outside
 
         diagram = make_lipm_walking_diagram(scenario=scenario)
         sim = Simulator(diagram)
@@ -267,7 +268,7 @@ class LipmBackend(ScenarioBackend):
 
     @staticmethod
     def _ends_inside(scenario, diagram, context) -> bool:
-        from diagrams.lipm_walking import cp_distance_outside
+        from systems.capture_point import cp_distance_outside
 
         gen = diagram.GetSubsystemByName("pattern_generator")
         lipm = diagram.GetSubsystemByName("lipm")

@@ -43,6 +43,7 @@ from diagrams.balance_controller import (
 )
 from diagrams.tocabi_station import TocabiStation, make_tocabi_station
 from diagrams.walking_scenario import WalkingScenario
+from systems.capture_point import cp_distance_outside
 from systems.com_trajectory import ComTrajectory
 from systems.dsp_scaler import DspScaler
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
@@ -313,10 +314,3 @@ def simulate_walking(sim: WalkingSimulation, *, simulator: Simulator | None = No
                 end_time=outcome.end_time,
             )
     return outcome, log, simulator
-
-
-def cp_distance_outside(cp, polygon) -> float:
-    """Distance [m] of the CP outside the box (x_min, x_max, y_min, y_max); 0 inside."""
-    dx = max(polygon[0] - cp[0], 0.0, cp[0] - polygon[1])
-    dy = max(polygon[2] - cp[1], 0.0, cp[1] - polygon[3])
-    return float(np.hypot(dx, dy))

@@ -109,3 +109,10 @@ def integrate_com_along_cp(com0, cp_samples, omega: float, dt: float) -> np.ndar
     for k in range(1, len(xs)):
         out[k] = xs[k] - rate[k - 1] / omega + (out[k - 1] - xs[k - 1] + rate[k - 1] / omega) * e
     return out
+
+
+def cp_distance_outside(cp, polygon) -> float:
+    """Distance [m] of the CP outside the box (x_min, x_max, y_min, y_max); 0 inside."""
+    dx = max(polygon[0] - cp[0], 0.0, cp[0] - polygon[1])
+    dy = max(polygon[2] - cp[1], 0.0, cp[1] - polygon[3])
+    return float(np.hypot(dx, dy))

@@ -309,7 +309,7 @@ class WalkingPattern:
         if (
             normal_forces is not None
             and self.params.early_touchdown
-            and self._touched_down(st, new, q, t, t_in, normal_forces)
+            and self._touched_down(new, q, t, t_in, normal_forces)
         ):
             s.t_ssp[q] = t_in  # the SSP ends now: the DSP after it starts at t
             if measured_feet is not None:
@@ -319,9 +319,9 @@ class WalkingPattern:
             new._segments = None
         return new
 
-    def _touched_down(self, st, new, q: int, t: float, t_in: float, normal_forces) -> bool:
+    def _touched_down(self, new, q: int, t: float, t_in: float, normal_forces) -> bool:
         """True if the swing foot of SSP q has been loaded for early_touchdown_hold, inside the
-        early-touchdown window of the SSP (records since when it is loaded in ``new``)."""
+        early-touchdown window of the SSP (updates ``new.swing_loaded_since``)."""
         p = self.params
         s = new.schedule
         f = np.asarray(normal_forces, dtype=float)
@@ -332,7 +332,7 @@ class WalkingPattern:
         if not (early and swing_force > p.early_touchdown_force):
             new.swing_loaded_since = None
             return False
-        since = st.swing_loaded_since
+        since = new.swing_loaded_since  # as in the previous state (new is its copy)
         if since is None or since[0] != q:
             since = (q, t)
         new.swing_loaded_since = since

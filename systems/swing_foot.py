@@ -232,13 +232,11 @@ class SwingFootCore:
             # Landing: the swing ends where it was last commanded (its target, F_des, when it
             # ran to T_ssp; short of it when the SSP ended early), on the ground.
             held = _I.HELD_R if x[_I.RIGHT] > 0.5 else _I.HELD_L
-            t_last = min(max(x[_I.LAST_T], x[_I.T0]), x[_I.T])
-            if t_last >= self._xy_end(x) - 2.0 * p.control_period:  # ran to its end
-                xy = x[_I.TARGET]
+            if x[_I.LAST_T] >= self._xy_end(x) - 2.0 * p.control_period:  # ran to its end
+                xy = x[_I.TARGET].copy()
             else:
-                xy, _, _ = cubic_hermite(
-                    x[_I.P0], x[_I.V0], x[_I.TARGET], np.zeros(2), x[_I.T0], self._xy_end(x), t_last
-                )
+                o = 10 if x[_I.RIGHT] > 0.5 else 0
+                xy = self.evaluate(x, x[_I.LAST_T])[o : o + 2]
             x[held] = [xy[0], xy[1], p.stance_z]
             x[_I.ACTIVE] = 0.0
         if follow:  # feet on the ground move to the generator's footholds, rate-limited
