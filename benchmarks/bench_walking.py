@@ -2,7 +2,11 @@
 
     python benchmarks/bench_walking.py [--steps 14] [--plant-seconds 5] [--profile]
 
-1. The plant alone: TOCABI standing under the 2 kHz joint PD (SAP, 0.5 ms), nothing else.
+0. The bare plant: TOCABI standing under the 2 kHz joint PD (SAP, 0.5 ms) with CONSTANT
+   inputs (desired state and the gravity feed-forward of the initial pose): no Python system
+   at all, so this is the floor that no controller written as Python LeafSystems can beat.
+1. The plant alone: the same with the 2 kHz contact gravity compensation (a Python system)
+   and the fall detector, i.e. the station of diagrams/tocabi_station.py.
 2. The whole closed loop of the paper's Fig. 1 (diagrams/walking.py) walking in place
    (default 14 steps of 0.9 s, no push, no recording).
 Both run in this process, one after the other, so they see the same machine load. With
@@ -16,10 +20,66 @@ import cProfile
 import pstats
 import time
 
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+import models
 from diagrams.scenario import Scenario
-from diagrams.tocabi_station import build_standing_simulation, simulate_standing
+from diagrams.tocabi_station import (
+    SOLE_CENTRE_IN_FOOT,
+    TocabiStation,
+    add_ground,
+    build_standing_simulation,
+    simulate_standing,
+)
 from diagrams.walking import build_walking_simulation, simulate_walking
 from diagrams.walking_scenario import WalkingScenario
+from systems.joint_pd import GravityCompensationCore, set_pd_gains
+
+
+def bare_plant(seconds: float) -> float:
+    """Sim s / wall s of the plant with constant inputs (no Python system in the loop)."""
+    scenario = Scenario(name="bench_bare_plant")
+    builder = DiagramBuilder()
+    config = MultibodyPlantConfig(
+        time_step=scenario.simulation.time_step,
+        discrete_contact_approximation=scenario.simulation.contact_approximation,
+    )
+    plant, scene_graph = AddMultibodyPlant(config, builder)
+    model = models.add_tocabi(plant)
+    add_ground(plant, scenario.ground)
+    set_pd_gains(plant, params=scenario.joint_pd, joint_names=models.ACTUATED_JOINT_NAMES)
+    plant.Finalize()
+    station = TocabiStation(
+        diagram=None,
+        plant=plant,
+        scene_graph=scene_graph,
+        model_instance=model,
+        scenario=scenario,
+        fall_detector=None,
+    )
+    desired = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
+    builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(model))
+    actuation = builder.AddSystem(ConstantVectorSource(np.zeros(plant.num_actuators())))
+    builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port(model))
+    simulator = Simulator(builder.Build())
+    root = simulator.get_mutable_context()
+    station.set_initial_state(root)
+    gravity = GravityCompensationCore(
+        plant=plant,
+        base_body_name=models.PELVIS_BODY,
+        foot_body_names=(models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY),
+        sole_centre_in_foot=(SOLE_CENTRE_IN_FOOT, SOLE_CENTRE_IN_FOOT),
+    )
+    u_g = gravity.calc(plant.GetPositions(plant.GetMyContextFromRoot(root)))
+    actuation.get_mutable_source_value(actuation.GetMyMutableContextFromRoot(root)).set_value(u_g)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(seconds)
+    return seconds / (time.perf_counter() - start)
 
 
 def plant_alone(seconds: float) -> float:
@@ -77,6 +137,10 @@ def main(argv=None) -> dict:
     parser.add_argument("--profile", action="store_true", help="cProfile the closed loop")
     args = parser.parse_args(argv)
 
+    bare_rate = bare_plant(args.plant_seconds)
+    print(
+        f"bare plant (standing, PD in the plant, constant inputs): {bare_rate:.2f} sim s / wall s"
+    )
     plant_rate = plant_alone(args.plant_seconds)
     print(f"plant alone (standing, PD + gravity compensation): {plant_rate:.2f} sim s / wall s")
     outcome, wall, profiler = closed_loop(args.steps, args.profile)
@@ -88,7 +152,7 @@ def main(argv=None) -> dict:
     )
     if profiler:
         print_profile(profiler)
-    return {"plant_alone": plant_rate, "closed_loop": rate}
+    return {"bare_plant": bare_rate, "plant_alone": plant_rate, "closed_loop": rate}
 
 
 if __name__ == "__main__":

@@ -89,7 +89,7 @@ class TocabiStation:
         return height
 
 
-def _add_ground(plant, ground) -> None:
+def add_ground(plant, ground) -> None:
     props = ProximityProperties()
     AddContactMaterial(
         dissipation=ground.hunt_crossley_dissipation,
@@ -134,7 +134,7 @@ def make_tocabi_station(
     plant, scene_graph = AddMultibodyPlant(config, builder)
     plant.set_name("plant")
     model = models.add_tocabi(plant)
-    _add_ground(plant, scenario.ground)
+    add_ground(plant, scenario.ground)
     set_pd_gains(plant, params=scenario.joint_pd, joint_names=models.ACTUATED_JOINT_NAMES)
     plant.Finalize()
     actuated = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]

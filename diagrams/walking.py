@@ -4,11 +4,13 @@
     stepping --step_update--> pattern generator, swing feet, DSP scaler --dsp_time--> pattern
     pattern --gait_phase, horizon, foot_positions--> MPC, stepping, swing feet, ZMP controller
     MPC P_0 --> ZMP controller (foot admittance de_L, de_R) and desired-CoM integrator (c_des)
-    c_des, swing-foot poses + de_L/de_R, upright pelvis --> whole-body IK --q_des, v_des-->
+    swing-foot poses + de_L/de_R --swing tilt compensation (measured pelvis)--> foot targets
+    c_des, foot targets, upright pelvis --> whole-body IK --q_des, v_des-->
     station (joint PD + gravity compensation at 2 kHz in the plant, pelvis push, fall check)
 
 Named subsystems: station, state_estimator, pattern_generator, cp_mpc, stepping, dsp_scaler,
-swing_foot, zmp_controller, com_trajectory, whole_body_ik, velocity_feedforward; every
+swing_foot, zmp_controller, com_trajectory, swing_tilt_compensation (unless disabled),
+whole_body_ik, velocity_feedforward; every
 logged signal has a sink named ``log_<signal>`` (see ``LOGGED``). The gravity compensation
 gets the ZMP controller's weight split (alpha, 1 - alpha) as its support shares, so that in
 SSP the swing leg carries no weight in the feed-forward.
@@ -52,6 +54,7 @@ from systems.pattern_generator import WalkingPatternGenerator
 from systems.state_estimator import StateEstimatorSystem
 from systems.step_adjustment import SteppingController
 from systems.swing_foot import SwingFootTrajectory
+from systems.swing_tilt_compensation import SwingTiltCompensation
 from systems.velocity_feedforward import VelocityFeedforward
 from systems.whole_body_ik import WholeBodyIk, WholeBodyIkSystem, ik_for_standing
 from systems.zmp_controller import ZmpController
@@ -240,15 +243,32 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     # foot target [x, y, z + dz, roll, pitch, yaw] = M [pose (x, y, z, yaw); offset (dz, r, p)]
     m = np.zeros((6, 7))
     m[0, 0] = m[1, 1] = m[2, 2] = m[2, 4] = m[3, 5] = m[4, 6] = m[5, 3] = 1.0
+    pelvis = b.AddNamedSystem("pelvis_orientation", ConstantVectorSource(np.zeros(3)))
+    c(pelvis.get_output_port(), ik.GetInputPort("pelvis_orientation_target"))
+    tilt = None
+    if s.swing_tilt_compensation.enabled:
+        tilt = add(
+            "swing_tilt_compensation",
+            SwingTiltCompensation(
+                plant=station.plant,
+                pelvis_body_name=models.PELVIS_BODY,
+                params=s.swing_tilt_compensation,
+            ),
+        )
+        c(gen.GetOutputPort("gait_phase"), tilt.GetInputPort("gait_phase"))
+        c(pelvis.get_output_port(), tilt.GetInputPort("pelvis_orientation_target"))
+        c(st.GetOutputPort("state"), tilt.GetInputPort("state"))
     for side in ("left", "right"):
         mux = b.AddNamedSystem(f"{side}_foot_target_mux", Multiplexer([4, 3]))
         gain = b.AddNamedSystem(f"{side}_foot_target", MatrixGain(m))
         c(swing.GetOutputPort(f"{side}_foot_pose"), mux.get_input_port(0))
         c(zmp.GetOutputPort(f"{side}_foot_offset"), mux.get_input_port(1))
         c(mux.get_output_port(), gain.get_input_port())
-        c(gain.get_output_port(), ik.GetInputPort(f"{side}_foot_target"))
-    pelvis = b.AddNamedSystem("pelvis_orientation", ConstantVectorSource(np.zeros(3)))
-    c(pelvis.get_output_port(), ik.GetInputPort("pelvis_orientation_target"))
+        if tilt is None:
+            c(gain.get_output_port(), ik.GetInputPort(f"{side}_foot_target"))
+        else:
+            c(gain.get_output_port(), tilt.GetInputPort(f"{side}_foot_target"))
+            c(tilt.GetOutputPort(f"{side}_foot_target"), ik.GetInputPort(f"{side}_foot_target"))
     c(com.GetOutputPort("com_desired"), ik.GetInputPort("com_target"))
     vff = add("velocity_feedforward", VelocityFeedforward(mode=s.velocity_feedforward))
     c(ik.GetOutputPort("desired_state"), vff.GetInputPort("desired_state"))

@@ -42,6 +42,7 @@ from systems.push import Push
 from systems.state_estimator import StateEstimatorParams
 from systems.step_adjustment import SteppingParams
 from systems.swing_foot import SwingFootParams
+from systems.swing_tilt_compensation import SwingTiltCompensationParams
 from systems.validation import require_choice, require_in_range, require_nonnegative
 from systems.velocity_feedforward import MODES as FEEDFORWARD_MODES
 from systems.whole_body_ik import WholeBodyIkParams
@@ -82,6 +83,9 @@ class WalkingScenario(Scenario):
     stepping: SteppingParams = field(default_factory=SteppingParams)
     dsp_scaler: DspScalerParams = field(default_factory=DspScalerParams)
     swing_foot: SwingFootParams = field(default_factory=SwingFootParams)
+    swing_tilt_compensation: SwingTiltCompensationParams = field(
+        default_factory=SwingTiltCompensationParams
+    )
     zmp_controller: ZmpControllerParams = field(default_factory=lambda: _default_zmp())
     com_trajectory: ComTrajectoryParams = field(default_factory=ComTrajectoryParams)
     whole_body_ik: WholeBodyIkParams = field(default_factory=WholeBodyIkParams)

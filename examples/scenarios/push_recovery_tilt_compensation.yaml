@@ -1,0 +1,52 @@
+# push_recovery.yaml with the swing-foot tilt compensation on (systems/swing_tilt_compensation.py;
+# off by default, see the README): the swing foot's IK target is corrected for the measured
+# pelvis rotation. Otherwise the paper's Fig. 3(a): walking in place, 225 N in -x (theta 270 deg) for 0.2 s on the pelvis
+# at SSP 5 (left support) with 70 % of the swing left (5.9 s), the proposed method without the
+# DSP scaler (as in the paper). The robot steps back.
+# Units: SI (m, s, N, rad) unless a field name says otherwise (deg). Every block's parameters
+# default to the values in its module (systems/*.py); see diagrams/walking_scenario.py.
+name: push_recovery_tilt_compensation
+simulation:
+  time_step: 0.0005            # [s] plant step: joint PD and the control chain at 2 kHz
+  contact_approximation: sap
+  realtime_rate: 0.0           # 0 = as fast as possible
+gait:
+  n_steps: 14                  # SSPs; SSP 1 is left support (the right foot swings first)
+  t_ssp: 0.6                   # [s]
+  t_dsp: 0.3                   # [s]
+  t_init: 2.12                 # [s] initial DSP (puts SSP 5 at 70 % left at 5.9 s)
+  foot_y: 0.1225               # [m] feet at y = +-0.1225
+stepping:
+  enabled: true                # eq. (7), weights 500:1:1000
+dsp_scaler:
+  enabled: false               # eq. (8) off: the paper's Fig. 3(a) is without the DSP scaler
+mpc:
+  w_step: 0.01                 # dF weight w_f (published ICRA value; see walking_scenario.py)
+zmp_controller:
+  ankle_angle_limit: 0.05      # [rad] clamp of the ankle admittance offsets (walking default)
+com_trajectory:
+  cp_pull_gain: 15.0           # [1/s] pull of the integrated CP to the measured CP
+  com_pull_gain: 5.0           # [1/s] pull of the desired CoM to the measured CoM
+swing_tilt_compensation:
+  enabled: true                # correct the swing foot's IK target for the pelvis rotation
+  gain: 1.0                    # [-] the full rotation error
+  fade_in: 0.1                 # [s] ramp after lift-off
+  fade_out: 0.1                # [s] ramp out at the start of the DSP
+velocity_feedforward: legs_swing_ankle  # IK v_des on all leg joints but the stance ankles
+fall_detection:
+  min_pelvis_height: 0.55      # [m]
+  max_tilt_deg: 40.0           # [deg]
+visualization:
+  enabled: true
+  publish_period: 0.03125      # [s] 32 frames per second
+  markers: true                # CoM, measured CP, desired/measured ZMP, steps, push arrow
+run_to_walk_end: true          # simulate to the end of the walk + stand_after_walk
+stand_after_walk: 1.0          # [s]
+log_period: 0.005              # [s] signal log (npz)
+output_dir: out
+pushes:
+  - magnitude: 225.0           # [N] (45 N s over 0.2 s)
+    direction_deg: 270.0       # [deg] paper convention: Fx = F sin(theta) -> -x
+    duration: 0.2              # [s]
+    ssp_index: 5               # SSP 5: left support
+    fraction_left: 0.7         # 70 % of the nominal SSP left at the push start
