@@ -8,7 +8,8 @@ Fall criterion (LIPM): the robot has fallen when the measured CP is farther than
 ``fall_cp_distance`` (default 0.25 m) outside the box of the support region in force (the
 LIPM's ZMP is clipped to that box, so a CP that far out can only be caught by a step longer than
 the dF bounds allow), checked at every simulator step, or when the walk ends with the CP
-outside the final support box (by more than 1 cm). A fall ends the simulation early.
+outside the final support box (by more than ``final_cp_tolerance``, 1 mm). A fall ends the
+simulation early.
 
 Controller variants (issue 5, paper Sec. VI-B): ``LipmScenario.method`` picks the balance
 controller block, named ``cp_mpc`` in every variant (``diagrams.balance_controller``): the CP-MPC of
@@ -78,6 +79,9 @@ class LipmScenario:
     pushes: list[Push] = field(default_factory=list)
     duration: float | None = None  # simulated time [s]; None: end of the walk + 1 s
     fall_cp_distance: float = 0.25  # CP this far outside the support box = fall [m]
+    # survived also needs the CP within this distance of the support box when the walk has
+    # ended (the LIPM stands on the final box; shared by simulate_lipm and the sweeps) [m]
+    final_cp_tolerance: float = 0.001
     log_period: float = 0.004  # period of the signal log [s]
 
     def validate(self, prefix: str = "scenario") -> None:
@@ -97,6 +101,9 @@ class LipmScenario:
             require_positive(f"{prefix}.duration", self.duration, unit="s")
         require_in_range(
             f"{prefix}.fall_cp_distance", self.fall_cp_distance, 0.0, 2.0, unit="m", low_open=True
+        )
+        require_in_range(
+            f"{prefix}.final_cp_tolerance", self.final_cp_tolerance, 0.0, 0.25, unit="m"
         )
         require_in_range(f"{prefix}.log_period", self.log_period, 0.0, 0.1, unit="s", low_open=True)
 
@@ -234,7 +241,7 @@ def simulate_lipm(scenario: LipmScenario) -> LipmResult:
     if survived and t_end >= gen.core.nominal.end_time():  # standing at the end: CP inside
         cp = cp_port.Eval(lipm.GetMyContextFromRoot(ctx))
         poly = poly_port.Eval(gen.GetMyContextFromRoot(ctx))
-        survived = cp_distance_outside(cp, poly) <= 0.01
+        survived = cp_distance_outside(cp, poly) <= scenario.final_cp_tolerance
     times = np.array([s[1] for s in mpc.solve_log]).reshape(-1, 2)
     cpu = np.array([s[3] for s in mpc.solve_log]).reshape(-1, 2)
     failures = int(sum(1 for s in mpc.solve_log if s[2] > 0.5))

@@ -189,9 +189,9 @@ class LipmBackend(ScenarioBackend):
     """Trials on the LIPM walking diagram (diagrams.lipm_walking).
 
     Survived: the LIPM fall criterion of ``simulate_lipm`` (CP never more than
-    ``fall_cp_distance`` outside the support box, CP inside the final box) up to
-    ``scenario.end_time()`` (end of the walk + 1 s). Summary (from the push on, every
-    simulator step): ``push_start`` [s]; ``fall_time`` [s] (nan if survived);
+    ``fall_cp_distance`` outside the support box, CP within ``final_cp_tolerance`` of the final
+    box at the end) up to ``scenario.end_time()`` (end of the walk + 1 s). Summary (from the
+    push on, every simulator step): ``push_start`` [s]; ``fall_time`` [s] (nan if survived);
     ``max_cp_error`` [m] max |xi - xi_ref|; ``min_dsp_time`` [s] min T_dsp^opt;
     ``max_dsp_scale`` [-] max s; ``max_step_shift`` [m] max |F_des - F_ref,1| during SSPs.
     """
@@ -274,7 +274,7 @@ class LipmBackend(ScenarioBackend):
         lipm = diagram.GetSubsystemByName("lipm")
         cp = lipm.GetOutputPort("capture_point").Eval(lipm.GetMyContextFromRoot(context))
         poly = gen.GetOutputPort("support_polygon").Eval(gen.GetMyContextFromRoot(context))
-        return cp_distance_outside(cp, poly) <= 1e-3  # as simulate_lipm
+        return cp_distance_outside(cp, poly) <= scenario.final_cp_tolerance
 
     def check_method(self, method: str) -> None:
         apply_method(self.scenario, method)
