@@ -10,13 +10,19 @@ station's ``pelvis_push`` (:func:`set_pushes`), restores the snapshot
 (``SetTimeStateAndParametersFrom``), marks every cache entry out of date, suppresses the
 initialization events (they already ran) and simulates to ``scenario.end_time()`` (end of
 the walk + ``stand_after_walk``) with ``simulate_until_fall``. Survived = the fall detector
-(pelvis height, tilt, non-finite state, solver error) never fired.
+(pelvis height, tilt, non-finite state, solver error) never fired and the CP ends within
+``final_cp_tolerance`` of the support region (``diagrams.walking.final_cp_check``, as
+``simulate_walking``). The signal logs live in the Context outside its state, so each trial
+clears them after restoring the snapshot: its summary is of its own samples only (before,
+every trial after the first of a case also saw the earlier trials' samples).
 
-One difference from a run from t = 0: the whole-body IK keeps its Newton warm start and its
-velocity history in the Python object, not in the context. The first trial after
-``prepare_case`` continues exactly; a later trial (time goes back to the snapshot) gets
-v = 0 from the IK for one tick and a warm start from the previous trial (same converged q):
-outcomes agree, signals differ by about a millimetre (test_sweep_runner checks both).
+The whole-body IK keeps its Newton warm start and its velocity history in the Python object,
+not in the context; the snapshot copies them too (``WholeBodyIkSystem.memory``) and every
+trial restores them with the context, so each trial continues as the first one after
+``prepare_case`` does. Without that, a later trial got v = 0 from the IK for one tick and the
+previous trial's warm start: signals differed by about a millimetre, and near a survival
+limit that flipped outcomes (at 30 % left with the DSP scaler, 250 N fell branched and
+survived from t = 0). test_sweep_runner checks that repeated trials agree exactly.
 
 Methods map to the same switches as on the LIPM (``apply_method``): the WalkingScenario has
 the same ``mpc``, ``stepping``, ``dsp_scaler`` and ``gait`` sub-configs.
@@ -60,6 +66,7 @@ class WholeBodySnapshot:
     fell_before_push: bool
     sim: object = None  # WalkingSimulation the trials reuse (its pelvis push is replaced)
     simulator: object = None  # Simulator of ``sim``
+    ik_memory: dict | None = None  # the IK's Python-side memory at push_start (see above)
 
 
 class WholeBodyBackend(ScenarioBackend):
@@ -126,9 +133,14 @@ class WholeBodyBackend(ScenarioBackend):
             fell_before_push=outcome.fell,
             sim=sim,
             simulator=simulator,
+            ik_memory=sim.systems["whole_body_ik"].memory(),
         )
 
     def _result(self, sim, root, outcome, t_push) -> TrialResult:
+        from diagrams.walking import final_cp_check
+
+        log = sim.log(root)
+        outcome = final_cp_check(sim.scenario, outcome, log)
         summary = {
             "push_start": t_push,
             "fall_time": outcome.end_time if outcome.fell else math.nan,
@@ -136,7 +148,6 @@ class WholeBodyBackend(ScenarioBackend):
             "max_cp_error": math.nan,
             "min_dsp_time": math.nan,
         }
-        log = sim.log(root)
         after = log["time"] >= t_push - 1e-9
         if np.any(after):
             err = log["capture_point"][after] - log["cp_reference"][after]
@@ -162,6 +173,9 @@ class WholeBodyBackend(ScenarioBackend):
         root = simulator.get_mutable_context()
         root.SetTimeStateAndParametersFrom(snapshot.context)
         root.SetAllCacheEntriesOutOfDate()  # the push changed outside the context
+        if snapshot.ik_memory is not None:
+            sim.systems["whole_body_ik"].restore_memory(snapshot.ik_memory)
+        sim.clear_logs(root)  # the logs are not part of the restored state
         simulator.Initialize(InitializeParams(suppress_initialization_events=True))
         outcome = simulate_until_fall(
             simulator, fall_detector=sim.station.fall_detector, duration=scenario.end_time()

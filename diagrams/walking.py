@@ -114,6 +114,14 @@ class WalkingSimulation:
     meshcat: object = None
     systems: dict = field(default_factory=dict)  # name -> subsystem
 
+    def clear_logs(self, root_context) -> None:
+        """Empty every signal log. The logs live in the Context outside its state, so a
+        branch restored from a saved Context keeps appending to them unless cleared."""
+        for sysname, ports in LOGGED.items():
+            for port in ports:
+                sink = self.diagram.GetSubsystemByName(f"log_{log_key(sysname, port)}")
+                sink.GetMutableLog(sink.GetMyMutableContextFromRoot(root_context)).Clear()
+
     def log(self, root_context) -> dict[str, np.ndarray]:
         """Every logged signal: key -> (samples, size) array; 'time' -> (samples,)."""
         out = {}
@@ -325,12 +333,22 @@ def simulate_walking(sim: WalkingSimulation, *, simulator: Simulator | None = No
         simulator, fall_detector=sim.station.fall_detector, duration=sim.scenario.end_time()
     )
     log = sim.log(root)
-    if outcome.survived:  # still up, but is it still balanced? (the CP over the feet)
-        outside = cp_distance_outside(log["capture_point"][-1], log["support_polygon"][-1])
-        if outside > sim.scenario.final_cp_tolerance:
-            outcome = SimulationOutcome(
-                fell=True,
-                reason=f"CP {outside:.3f} m outside the support region at the end",
-                end_time=outcome.end_time,
-            )
-    return outcome, log, simulator
+    return final_cp_check(sim.scenario, outcome, log), log, simulator
+
+
+def final_cp_check(
+    scenario: WalkingScenario, outcome: SimulationOutcome, log: dict
+) -> SimulationOutcome:
+    """A run that did not fall still counts as fallen if its last logged CP is more than
+    ``scenario.final_cp_tolerance`` outside the support region (still up, but about to fall).
+    Shared by :func:`simulate_walking` and the whole-body sweep backend."""
+    if not outcome.survived:
+        return outcome
+    outside = cp_distance_outside(log["capture_point"][-1], log["support_polygon"][-1])
+    if outside <= scenario.final_cp_tolerance:
+        return outcome
+    return SimulationOutcome(
+        fell=True,
+        reason=f"CP {outside:.3f} m outside the support region at the end",
+        end_time=outcome.end_time,
+    )

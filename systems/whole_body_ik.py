@@ -28,6 +28,7 @@ RollPitchYaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of the foot link in world. Set
 `sole_point_depth = 0` to target the ankle (foot-link origin) instead.
 """
 
+import copy
 import logging
 import math
 from dataclasses import dataclass, field
@@ -377,9 +378,11 @@ class WholeBodyIkSystem(LeafSystem):
     sampled and held. The result itself is a Drake cache entry (depends on the four inputs and
     time), so several reads in one step solve once. If time goes backwards (a new simulation,
     or a branch from a saved context) the velocity history is dropped (v = 0 for that call)
-    and the large residual triggers the catch-up iteration budget. To start a simulation
-    consistently, `_, q0, _ = ik_for_standing(com_height=..., ik=system.ik)` both primes the
-    warm start and gives the plant's initial q (same model, so the same q layout).
+    and the large residual triggers the catch-up iteration budget, unless the branch restores
+    the history with the context (:meth:`memory`, :meth:`restore_memory`; the sweeps do).
+    To start a simulation consistently, `_, q0, _ = ik_for_standing(com_height=...,
+    ik=system.ik)` both primes the warm start and gives the plant's initial q (same model, so
+    the same q layout).
     """
 
     def __init__(self, *, params: WholeBodyIkParams | None = None, posture=None):
@@ -432,6 +435,27 @@ class WholeBodyIkSystem(LeafSystem):
                 out[n : 2 * n] = (q_joints - self._q_prev) / dt
         out[2 * n :] = [info["iterations"], info["position_error"], info["orientation_error"]]
         value.set_value(out)
+
+    def memory(self) -> dict:
+        """A copy of the Python-side memory that is not in the Context: the velocity history
+        (last two solutions and their times) and the Newton warm start. A simulation branched
+        from a saved Context continues exactly when this is restored with it."""
+        return copy.deepcopy(
+            dict(
+                t_cur=self._t_cur,
+                q_cur=self._q_cur,
+                t_prev=self._t_prev,
+                q_prev=self._q_prev,
+                q_last=self.ik._q_last,
+            )
+        )
+
+    def restore_memory(self, memory: dict) -> None:
+        """Undo to a :meth:`memory` copy (the copy itself is not kept, so it can be reused)."""
+        m = copy.deepcopy(memory)
+        self._t_cur, self._q_cur = m["t_cur"], m["q_cur"]
+        self._t_prev, self._q_prev = m["t_prev"], m["q_prev"]
+        self.ik._q_last = m["q_last"]
 
     def _calc_desired_state(self, context, output) -> None:
         output.SetFromVector(self._cache.Eval(context)[: 2 * self._n])

@@ -4,6 +4,7 @@ import csv
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 
 from diagrams import sweep_runner
@@ -278,15 +279,29 @@ def test_wholebody_trials_branched_from_snapshot_equal_full_simulation():
     case = SweepCase(name="s1p70", ssp_index=1, fraction_left=0.7)
     snap = backend.prepare_case("proposed", case)
     assert not snap.fell_before_push
+
+    def plant_log():
+        return snap.sim.log(snap.simulator.get_context())["plant_state"].copy()
+
+    t_push = snap.push_start
+
     first = backend.run_trial_from(snap, 270.0, 150.0)
+    first_log = plant_log()
     other = backend.run_trial_from(snap, 90.0, 150.0)  # a different push in between
     again = backend.run_trial_from(snap, 270.0, 150.0)
+    again_log = plant_log()
     full = backend.run_full_trial("proposed", case, 270.0, 150.0)
     assert not first.survived and not other.survived and not full.survived
-    # Trials do not leak into each other beyond the IK's Python-side velocity history (v = 0
-    # for the first tick after a branch back in time, see WholeBodyIkSystem).
-    assert again.summary["fall_time"] == pytest.approx(first.summary["fall_time"], abs=2e-3)
-    assert again.summary["max_cp_error"] == pytest.approx(first.summary["max_cp_error"], rel=0.01)
+    # Trials do not leak into each other: the snapshot restores the IK's Python-side memory
+    # (velocity history, warm start) with the context, so a repeated trial is the same run.
+    assert again.summary["fall_time"] == first.summary["fall_time"]
+    # each trial's log is its own: from the push on (the snapshot clears the logs)
+    log_times = snap.sim.log(snap.simulator.get_context())["time"]
+    assert log_times[0] >= t_push - 1e-9 and np.all(np.diff(log_times) > 0)
+    assert other.summary["max_cp_error"] != first.summary["max_cp_error"]
+    assert again_log.shape == first_log.shape
+    assert np.max(np.abs(again_log - first_log)) < 1e-9  # the same run, to round-off
+    assert again.summary["max_cp_error"] == pytest.approx(first.summary["max_cp_error"], rel=1e-9)
     assert first.summary["fall_time"] == pytest.approx(full.summary["fall_time"], abs=2e-3)
     assert first.summary["max_cp_error"] == pytest.approx(full.summary["max_cp_error"], rel=0.02)
     assert other.summary["fall_time"] != first.summary["fall_time"]  # the push was swapped

@@ -322,3 +322,19 @@ def test_comparison_methods_walk_on_the_whole_body(method):
     # their stepping keeps moving F_des until the freeze, later than the swing leg follows)
     lo, hi = summary["pelvis_height_range"]
     assert 0.85 < lo and hi < 0.97 and summary["max_tilt"] < 0.1
+
+
+def test_final_cp_check_counts_a_cp_outside_the_feet_as_a_fall():
+    from diagrams.walking import final_cp_check
+    from systems.fall_detector import SimulationOutcome
+
+    s = WalkingScenario()  # final_cp_tolerance 0.02 m
+    up = SimulationOutcome(fell=False, reason="", end_time=16.4)
+    box = np.array([[-0.1, 0.2, -0.2, 0.2]])  # support box x_min, x_max, y_min, y_max
+    inside = {"capture_point": np.array([[0.21, 0.0]]), "support_polygon": box}
+    outside = {"capture_point": np.array([[-0.13, 0.0]]), "support_polygon": box}
+    assert final_cp_check(s, up, inside) is up  # 1 cm out: within the tolerance
+    fell = final_cp_check(s, up, outside)
+    assert fell.fell and "0.030 m outside" in fell.reason and fell.end_time == 16.4
+    down = SimulationOutcome(fell=True, reason="pelvis height", end_time=8.0)
+    assert final_cp_check(s, down, inside) is down
