@@ -21,39 +21,31 @@ import pstats
 import time
 
 import numpy as np
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-import models
 from diagrams.scenario import Scenario
 from diagrams.tocabi_station import (
-    SOLE_CENTRE_IN_FOOT,
+    GRAVITY_SUPPORT_BODIES,
     TocabiStation,
-    add_ground,
+    add_tocabi_plant,
     build_standing_simulation,
     simulate_standing,
 )
 from diagrams.walking import build_walking_simulation, simulate_walking
 from diagrams.walking_scenario import WalkingScenario
-from systems.joint_pd import GravityCompensationCore, set_pd_gains
+from systems.joint_pd import GravityCompensationCore
 
 
 def bare_plant(seconds: float) -> float:
-    """Sim s / wall s of the plant with constant inputs (no Python system in the loop)."""
+    """Sim s / wall s of the plant with constant inputs (no Python system in the loop): the
+    station's plant, the desired state holding the initial pose and the gravity feed-forward
+    of that pose, computed once."""
     scenario = Scenario(name="bench_bare_plant")
     builder = DiagramBuilder()
-    config = MultibodyPlantConfig(
-        time_step=scenario.simulation.time_step,
-        discrete_contact_approximation=scenario.simulation.contact_approximation,
-    )
-    plant, scene_graph = AddMultibodyPlant(config, builder)
-    model = models.add_tocabi(plant)
-    add_ground(plant, scenario.ground)
-    set_pd_gains(plant, params=scenario.joint_pd, joint_names=models.ACTUATED_JOINT_NAMES)
-    plant.Finalize()
-    station = TocabiStation(
+    plant, scene_graph, model = add_tocabi_plant(builder, scenario=scenario)
+    station = TocabiStation(  # only for its initial-pose helpers
         diagram=None,
         plant=plant,
         scene_graph=scene_graph,
@@ -68,12 +60,7 @@ def bare_plant(seconds: float) -> float:
     simulator = Simulator(builder.Build())
     root = simulator.get_mutable_context()
     station.set_initial_state(root)
-    gravity = GravityCompensationCore(
-        plant=plant,
-        base_body_name=models.PELVIS_BODY,
-        foot_body_names=(models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY),
-        sole_centre_in_foot=(SOLE_CENTRE_IN_FOOT, SOLE_CENTRE_IN_FOOT),
-    )
+    gravity = GravityCompensationCore(plant=plant, **GRAVITY_SUPPORT_BODIES)
     u_g = gravity.calc(plant.GetPositions(plant.GetMyContextFromRoot(root)))
     actuation.get_mutable_source_value(actuation.GetMyMutableContextFromRoot(root)).set_value(u_g)
     simulator.Initialize()

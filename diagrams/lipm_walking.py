@@ -204,6 +204,16 @@ class LipmResult:
     mpc_failures: int = 0
 
 
+def ends_inside(scenario: LipmScenario, diagram: Diagram, root_context) -> bool:
+    """True if the LIPM's CP is within ``scenario.final_cp_tolerance`` of the support box in
+    force (the end-of-walk test of :func:`simulate_lipm` and of the LIPM sweep backend)."""
+    gen = diagram.GetSubsystemByName("pattern_generator")
+    lipm = diagram.GetSubsystemByName("lipm")
+    cp = lipm.GetOutputPort("capture_point").Eval(lipm.GetMyContextFromRoot(root_context))
+    poly = gen.GetOutputPort("support_polygon").Eval(gen.GetMyContextFromRoot(root_context))
+    return cp_distance_outside(cp, poly) <= scenario.final_cp_tolerance
+
+
 def simulate_lipm(scenario: LipmScenario) -> LipmResult:
     """Simulate the scenario; ends early on a fall (see the module docstring)."""
     diagram = make_lipm_walking_diagram(scenario=scenario)
@@ -239,9 +249,7 @@ def simulate_lipm(scenario: LipmScenario) -> LipmResult:
         log["time"] = data.sample_times().copy()
     survived = fall["t"] is None
     if survived and t_end >= gen.core.nominal.end_time():  # standing at the end: CP inside
-        cp = cp_port.Eval(lipm.GetMyContextFromRoot(ctx))
-        poly = poly_port.Eval(gen.GetMyContextFromRoot(ctx))
-        survived = cp_distance_outside(cp, poly) <= scenario.final_cp_tolerance
+        survived = ends_inside(scenario, diagram, ctx)
     times = np.array([s[1] for s in mpc.solve_log]).reshape(-1, 2)
     cpu = np.array([s[3] for s in mpc.solve_log]).reshape(-1, 2)
     failures = int(sum(1 for s in mpc.solve_log if s[2] > 0.5))

@@ -266,16 +266,6 @@ class LipmBackend(ScenarioBackend):
         mid = 0.5 * (gen.core.nominal.initial_left + gen.core.nominal.initial_right)
         lipm.set_initial_state(lipm.GetMyMutableContextFromRoot(context), com=mid)
 
-    @staticmethod
-    def _ends_inside(scenario, diagram, context) -> bool:
-        from systems.capture_point import cp_distance_outside
-
-        gen = diagram.GetSubsystemByName("pattern_generator")
-        lipm = diagram.GetSubsystemByName("lipm")
-        cp = lipm.GetOutputPort("capture_point").Eval(lipm.GetMyContextFromRoot(context))
-        poly = gen.GetOutputPort("support_polygon").Eval(gen.GetMyContextFromRoot(context))
-        return cp_distance_outside(cp, poly) <= scenario.final_cp_tolerance
-
     def check_method(self, method: str) -> None:
         apply_method(self.scenario, method)
 
@@ -330,7 +320,9 @@ class LipmBackend(ScenarioBackend):
         return self._finish(scenario, diagram, ctx, fall, summary)
 
     def _finish(self, scenario, diagram, ctx, fall, summary) -> TrialResult:
-        survived = fall["t"] is None and self._ends_inside(scenario, diagram, ctx)
+        from diagrams.lipm_walking import ends_inside
+
+        survived = fall["t"] is None and ends_inside(scenario, diagram, ctx)
         if fall["t"] is not None:
             summary["fall_time"] = fall["t"]
         return TrialResult(survived=survived, summary=summary)

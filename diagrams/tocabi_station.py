@@ -40,6 +40,12 @@ from systems.push import PelvisPush, Push
 
 # Gravity compensation resolves the feet wrenches at the sole centre below each ankle.
 SOLE_CENTRE_IN_FOOT = (0.5 * sum(models.SOLE_X_RANGE), 0.0, -models.ANKLE_HEIGHT)
+# the support model of the gravity compensation (GravityCompensationCore keyword arguments)
+GRAVITY_SUPPORT_BODIES = dict(
+    base_body_name=models.PELVIS_BODY,
+    foot_body_names=(models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY),
+    sole_centre_in_foot=(SOLE_CENTRE_IN_FOOT, SOLE_CENTRE_IN_FOOT),
+)
 
 
 @dataclass
@@ -89,7 +95,7 @@ class TocabiStation:
         return height
 
 
-def add_ground(plant, ground) -> None:
+def _add_ground(plant, ground) -> None:
     props = ProximityProperties()
     AddContactMaterial(
         dissipation=ground.hunt_crossley_dissipation,
@@ -112,6 +118,26 @@ def add_ground(plant, ground) -> None:
     )
 
 
+def add_tocabi_plant(builder, *, scenario: Scenario):
+    """(plant, scene_graph, model instance): the finalized TOCABI MultibodyPlant of
+    ``scenario.simulation`` (time step, contact approximation) on the ground of
+    ``scenario.ground``, with the joint PD gains in its actuators; nothing else wired."""
+    sim = scenario.simulation
+    config = MultibodyPlantConfig(
+        time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation
+    )
+    plant, scene_graph = AddMultibodyPlant(config, builder)
+    plant.set_name("plant")
+    model = models.add_tocabi(plant)
+    _add_ground(plant, scenario.ground)
+    set_pd_gains(plant, params=scenario.joint_pd, joint_names=models.ACTUATED_JOINT_NAMES)
+    plant.Finalize()
+    actuated = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
+    if actuated != list(models.ACTUATED_JOINT_NAMES):
+        raise RuntimeError("actuator order differs from models.ACTUATED_JOINT_NAMES")
+    return plant, scene_graph, model
+
+
 def make_tocabi_station(
     *,
     scenario: Scenario,
@@ -125,30 +151,13 @@ def make_tocabi_station(
     absolute start times: a walking diagram resolves "fraction p of SSP k" pushes against its
     gait schedule (Push.resolved) and passes them here."""
     scenario.validate(joint_names=models.ACTUATED_JOINT_NAMES)
-    sim = scenario.simulation
     pushes = list(scenario.pushes if pushes is None else pushes)
     builder = DiagramBuilder()
-    config = MultibodyPlantConfig(
-        time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation
-    )
-    plant, scene_graph = AddMultibodyPlant(config, builder)
-    plant.set_name("plant")
-    model = models.add_tocabi(plant)
-    add_ground(plant, scenario.ground)
-    set_pd_gains(plant, params=scenario.joint_pd, joint_names=models.ACTUATED_JOINT_NAMES)
-    plant.Finalize()
-    actuated = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
-    if actuated != list(models.ACTUATED_JOINT_NAMES):
-        raise RuntimeError("actuator order differs from models.ACTUATED_JOINT_NAMES")
-
+    plant, scene_graph, model = add_tocabi_plant(builder, scenario=scenario)
     gravity = builder.AddNamedSystem(
         "gravity_compensation",
         GravityCompensation(
-            plant=plant,
-            mode=scenario.joint_pd.gravity_compensation,
-            base_body_name=models.PELVIS_BODY,
-            foot_body_names=(models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY),
-            sole_centre_in_foot=(SOLE_CENTRE_IN_FOOT, SOLE_CENTRE_IN_FOOT),
+            plant=plant, mode=scenario.joint_pd.gravity_compensation, **GRAVITY_SUPPORT_BODIES
         ),
     )
     builder.Connect(plant.get_state_output_port(), gravity.GetInputPort("state"))

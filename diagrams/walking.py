@@ -114,23 +114,26 @@ class WalkingSimulation:
     meshcat: object = None
     systems: dict = field(default_factory=dict)  # name -> subsystem
 
+    def _log_sinks(self):
+        """(log key, VectorLogSink) of every logged signal."""
+        for sysname, ports in LOGGED.items():
+            for port in ports:
+                key = log_key(sysname, port)
+                yield key, self.diagram.GetSubsystemByName(f"log_{key}")
+
     def clear_logs(self, root_context) -> None:
         """Empty every signal log. The logs live in the Context outside its state, so a
         branch restored from a saved Context keeps appending to them unless cleared."""
-        for sysname, ports in LOGGED.items():
-            for port in ports:
-                sink = self.diagram.GetSubsystemByName(f"log_{log_key(sysname, port)}")
-                sink.GetMutableLog(sink.GetMyMutableContextFromRoot(root_context)).Clear()
+        for _, sink in self._log_sinks():
+            sink.FindMutableLog(root_context).Clear()
 
     def log(self, root_context) -> dict[str, np.ndarray]:
         """Every logged signal: key -> (samples, size) array; 'time' -> (samples,)."""
         out = {}
-        for sysname, ports in LOGGED.items():
-            for port in ports:
-                key = log_key(sysname, port)
-                data = self.diagram.GetSubsystemByName(f"log_{key}").FindLog(root_context)
-                out[key] = data.data().T.copy()
-                out["time"] = data.sample_times().copy()
+        for key, sink in self._log_sinks():
+            data = sink.FindLog(root_context)
+            out[key] = data.data().T.copy()
+            out["time"] = data.sample_times().copy()
         return out
 
 
@@ -272,11 +275,10 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
         c(swing.GetOutputPort(f"{side}_foot_pose"), mux.get_input_port(0))
         c(zmp.GetOutputPort(f"{side}_foot_offset"), mux.get_input_port(1))
         c(mux.get_output_port(), gain.get_input_port())
-        if tilt is None:
-            c(gain.get_output_port(), ik.GetInputPort(f"{side}_foot_target"))
-        else:
-            c(gain.get_output_port(), tilt.GetInputPort(f"{side}_foot_target"))
-            c(tilt.GetOutputPort(f"{side}_foot_target"), ik.GetInputPort(f"{side}_foot_target"))
+        target = f"{side}_foot_target"  # the same port name on the compensation and the IK
+        c(gain.get_output_port(), (ik if tilt is None else tilt).GetInputPort(target))
+        if tilt is not None:
+            c(tilt.GetOutputPort(target), ik.GetInputPort(target))
     c(com.GetOutputPort("com_desired"), ik.GetInputPort("com_target"))
     vff = add("velocity_feedforward", VelocityFeedforward(mode=s.velocity_feedforward))
     c(ik.GetOutputPort("desired_state"), vff.GetInputPort("desired_state"))

@@ -38,10 +38,10 @@ Ports of `SwingTiltCompensation` (on-demand outputs, no state):
 - outputs: `left_foot_target`, `right_foot_target` (6, same layout, corrected).
 """
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis, Quaternion
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -69,13 +69,11 @@ class SwingTiltCompensationParams:
 
 
 def rotation_from_vector(r: np.ndarray) -> np.ndarray:
-    """exp([r]x): the rotation matrix of rotation vector r [rad] (Rodrigues)."""
+    """exp([r]x): the rotation matrix of rotation vector r [rad]."""
     angle = float(np.linalg.norm(r))
     if angle < 1e-12:
         return np.eye(3)
-    k = np.asarray(r, dtype=float) / angle
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+    return RotationMatrix(AngleAxis(angle, np.asarray(r, dtype=float) / angle)).matrix()
 
 
 def swing_weights(params: SwingTiltCompensationParams, gait_phase) -> tuple[float, float]:
@@ -136,23 +134,14 @@ class SwingTiltCompensation(LeafSystem):
             output.SetFromVector(target)
             return
         x = self._state.Eval(context)
-        w, qx, qy, qz = x[self._qb : self._qb + 4]
-        norm = math.sqrt(w * w + qx * qx + qy * qy + qz * qz)
-        w, qx, qy, qz = w / norm, qx / norm, qy / norm, qz / norm
-        R_m = np.array(
-            [
-                [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qz * w), 2 * (qx * qz + qy * w)],
-                [2 * (qx * qy + qz * w), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qx * w)],
-                [2 * (qx * qz - qy * w), 2 * (qy * qz + qx * w), 1 - 2 * (qx * qx + qy * qy)],
-            ]
-        )
-        R_d = rpy_to_matrix(self._pelvis_target.Eval(context))
+        wxyz = x[self._qb : self._qb + 4]
+        quaternion = Quaternion(wxyz / np.linalg.norm(wxyz))
         output.SetFromVector(
             compensate(
                 target,
                 weight=weight,
-                R_desired=R_d,
-                R_measured=R_m,
+                R_desired=rpy_to_matrix(self._pelvis_target.Eval(context)),
+                R_measured=RotationMatrix(quaternion).matrix(),
                 p_pelvis=x[self._qb + 4 : self._qb + 7],
             )
         )

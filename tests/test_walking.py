@@ -11,6 +11,7 @@ import copy
 import numpy as np
 import pytest
 
+import models
 from diagrams.sweep_backends import apply_method
 from diagrams.walking import build_walking_simulation, simulate_walking
 from diagrams.walking_report import _phase_intervals, measured_feet, summarise
@@ -130,8 +131,7 @@ def test_tilt_compensation_sits_between_the_swing_feet_and_the_ik():
     target = foot_target(pose, zmp.GetOutputPort("right_foot_offset").Eval(zmp_ctx))
     ik, ik_ctx = sub["whole_body_ik"]
     to_ik = ik.GetInputPort("right_foot_target").Eval(ik_ctx)
-    x = plant.GetPositions(plant.GetMyContextFromRoot(root))
-    pelvis = plant.GetBodyByName("Pelvis_Link")
+    pelvis = plant.GetBodyByName(models.PELVIS_BODY)
     X = pelvis.EvalPoseInWorld(plant.GetMyContextFromRoot(root))
     expected = compensate(
         target,
@@ -141,7 +141,7 @@ def test_tilt_compensation_sits_between_the_swing_feet_and_the_ik():
         p_pelvis=X.translation(),
     )
     np.testing.assert_allclose(to_ik, expected, atol=1e-9)
-    assert np.linalg.norm(rotation_error(np.eye(3), X.rotation().matrix())) > 1e-4, x[:4]
+    assert np.linalg.norm(rotation_error(np.eye(3), X.rotation().matrix())) > 1e-4
     np.testing.assert_allclose(  # the support foot is passed through
         ik.GetInputPort("left_foot_target").Eval(ik_ctx),
         foot_target(
