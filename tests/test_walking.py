@@ -222,6 +222,16 @@ def test_example_scenarios_load_and_resolve_the_paper_push():
     tilt.swing_tilt_compensation = s.swing_tilt_compensation
     tilt.name = s.name
     assert tilt == s
+    # method 3 at K = 2: the walk in place with only the method and the CP-feedback gains
+    # changed, and apply_method (walk_in_place.py --method) keeps those gains
+    k2 = load_walking_scenario("examples/scenarios/walk_in_place_cp_feedback_k2.yaml")
+    walk = load_walking_scenario("examples/scenarios/walk_in_place.yaml")
+    k2 = apply_method(k2, "cp_feedback_khadiv")
+    assert k2.method == "cp_feedback_khadiv"
+    assert (k2.cp_feedback.gain_x, k2.cp_feedback.gain_y) == (2.0, 2.0)
+    assert apply_method(walk, "cp_feedback_khadiv").cp_feedback.gain_x == 1.4  # published
+    k2.cp_feedback, k2.name = walk.cp_feedback, walk.name
+    assert k2 == apply_method(walk, "cp_feedback_khadiv")
 
 
 @pytest.mark.parametrize(
