@@ -158,9 +158,14 @@ def main(argv=None) -> int:
     print("method".ljust(16) + "".join(c.name.rjust(14) for c in cases))
     for m in methods:
         print(m.ljust(16) + "".join(f"{areas[(m, c.name)]:14.0f}" for c in cases))
-    # the paper's ratios: Fig. 3(b) proposed vs methods 2 and 4; Fig. 4(b) scaler on vs off
+    # the paper's ratios: Fig. 3(b) proposed vs methods 2 and 4 (and our no-stepping floor);
+    # Fig. 4(b) scaler on vs off
     pairs = (
-        (("proposed", "cpmpc_khadiv"), ("proposed", "zmp_mpc_stepping"))
+        (
+            ("proposed", "cpmpc_khadiv"),
+            ("proposed", "zmp_mpc_stepping"),
+            ("proposed", "no_stepping"),
+        )
         if args.figure == "3b"
         else (("proposed_dsp", "proposed"),)
     )

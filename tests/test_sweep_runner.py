@@ -259,7 +259,7 @@ def test_example_cli_writes_csvs_and_plot(tmp_path, capsys):
     assert main(argv + ["--directions", "0,90,180,270"]) == 0  # resumed to the end
     text = capsys.readouterr().out
     assert "5 replayed" in text and "proposed / cpmpc_khadiv" in text
-    assert "proposed / zmp_mpc_stepping" in text
+    assert "proposed / zmp_mpc_stepping" in text and "proposed / no_stepping" in text
     assert out.with_suffix(".png").stat().st_size > 10_000
     with open(tmp_path / "dp_polygons.csv", newline="") as f:
         rows = list(csv.DictReader(f))
