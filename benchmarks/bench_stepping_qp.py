@@ -51,6 +51,24 @@ def states():
     return out
 
 
+def qp_arguments(core: SteppingCore, gait, xi, d_f, xi_t, pinned) -> dict:
+    """The keyword arguments of ``StepAdjustmentQp.solve`` (eq. (7)) at a state of
+    ``states()``, nominals included, as ``SteppingCore.update`` forms them."""
+    f_nom, b_nom = core.nominals(
+        support_foot=gait[4:6], step_reference=gait[6:8], step_displacement=d_f, cp_end_of_ssp=xi_t
+    )
+    return dict(
+        capture_point=xi,
+        support_foot=gait[4:6],
+        elapsed_time=gait[2],
+        step_nominal=f_nom,
+        ssp_time_nominal=T_NOM,
+        cp_offset_nominal=b_nom,
+        step_reference=gait[6:8],
+        fixed_ssp_time=pinned,
+    )
+
+
 def bench(params: SteppingParams, label: str, repeats: int = 3) -> None:
     core = SteppingCore(params=params, omega=OMEGA, nominal_ssp_time=T_NOM)
     qp = core.qp
@@ -59,23 +77,9 @@ def bench(params: SteppingParams, label: str, repeats: int = 3) -> None:
     fails = relaxed = 0
     for _ in range(repeats):
         for gait, xi, d_f, xi_t, pinned in data:
-            f_nom, b_nom = core.nominals(
-                support_foot=gait[4:6],
-                step_reference=gait[6:8],
-                step_displacement=d_f,
-                cp_end_of_ssp=xi_t,
-            )
+            arguments = qp_arguments(core, gait, xi, d_f, xi_t, pinned)
             t0 = time.perf_counter()
-            sol = qp.solve(
-                capture_point=xi,
-                support_foot=gait[4:6],
-                elapsed_time=gait[2],
-                step_nominal=f_nom,
-                ssp_time_nominal=T_NOM,
-                cp_offset_nominal=b_nom,
-                step_reference=gait[6:8],
-                fixed_ssp_time=pinned,
-            )
+            sol = qp.solve(**arguments)
             qp_times.append(time.perf_counter() - t0)
             fails += not sol.success
             relaxed += sol.relaxed
@@ -87,22 +91,7 @@ def bench(params: SteppingParams, label: str, repeats: int = 3) -> None:
             update_times.append(time.perf_counter() - t0)
     # OSQP's internal timings of one more pass (solver details of the last solve each time)
     for gait, xi, d_f, xi_t, pinned in data:
-        f_nom, b_nom = core.nominals(
-            support_foot=gait[4:6],
-            step_reference=gait[6:8],
-            step_displacement=d_f,
-            cp_end_of_ssp=xi_t,
-        )
-        qp.solve(
-            capture_point=xi,
-            support_foot=gait[4:6],
-            elapsed_time=gait[2],
-            step_nominal=f_nom,
-            ssp_time_nominal=T_NOM,
-            cp_offset_nominal=b_nom,
-            step_reference=gait[6:8],
-            fixed_ssp_time=pinned,
-        )
+        qp.solve(**qp_arguments(core, gait, xi, d_f, xi_t, pinned))
         details = qp.solver.Solve(qp.prog, None, qp.options).get_solver_details()
         osqp["setup"].append(details.setup_time)
         osqp["solve"].append(details.solve_time)
