@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from systems.step_adjustment import SteppingCore, SteppingParams
+from systems.step_adjustment import KHADIV_WEIGHTS, PAPER_WEIGHTS, SteppingCore, SteppingParams
 
 OMEGA = math.sqrt(9.81 / 0.9)
 T_NOM = 0.6
@@ -69,8 +69,14 @@ def qp_arguments(core: SteppingCore, gait, xi, d_f, xi_t, pinned) -> dict:
     )
 
 
-def bench(params: SteppingParams, label: str, repeats: int = 3) -> None:
-    core = SteppingCore(params=params, omega=OMEGA, nominal_ssp_time=T_NOM)
+def bench(weights, nominal_source: str, label: str, repeats: int = 3) -> None:
+    core = SteppingCore(
+        params=SteppingParams(),
+        omega=OMEGA,
+        nominal_ssp_time=T_NOM,
+        weights=weights,
+        nominal_source=nominal_source,
+    )
     qp = core.qp
     data = states()
     update_times, qp_times, osqp = [], [], {"setup": [], "solve": [], "polish": []}
@@ -150,7 +156,7 @@ def bench_closed_loop() -> None:
 
 if __name__ == "__main__":
     logging.getLogger("systems.step_adjustment").setLevel(logging.ERROR)
-    bench(SteppingParams(), "proposed 500:1:1000")
-    bench(SteppingParams.khadiv_baseline(), "baseline [24] 1:5:1000")
+    bench(PAPER_WEIGHTS, "mpc", "proposed 500:1:1000")
+    bench(KHADIV_WEIGHTS, "plan", "baseline [24] 1:5:1000")
     if "--closed-loop" in sys.argv:
         bench_closed_loop()

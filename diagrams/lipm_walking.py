@@ -1,8 +1,9 @@
-"""Walking on a LIPM: pattern generator, CP-MPC, stepping controller, DSP scaler, LIPM, push.
+"""Walking on a LIPM: the balance loop of Fig. 1 (pattern generator, balance block, stepping
+controller, DSP scaler) closed around the LIPM plant, with a pelvis push.
 
-``make_lipm_walking_diagram(scenario=...)`` wires the blocks of ``systems/`` (paper Fig. 1
-with the whole body replaced by the LIPM plant); ``simulate_lipm(scenario)`` runs it and returns
-a log of signals and a survived/fell flag.
+``make_lipm_walking_diagram(scenario=...)`` wires the blocks of ``systems/`` (the balance loop
+through ``diagrams/balance_loop.py``, the same builder as the whole body's);
+``simulate_lipm(scenario)`` runs it and returns a log of signals and a survived/fell flag.
 
 Fall criterion (LIPM): the robot has fallen when the measured CP is farther than
 ``fall_cp_distance`` (default 0.25 m) outside the box of the support region in force (the
@@ -11,45 +12,30 @@ the dF bounds allow), checked at every simulator step, or when the walk ends wit
 outside the final support box (by more than ``final_cp_tolerance``, 1 mm). A fall ends the
 simulation early.
 
-Controller variants (issue 5, paper Sec. VI-B): ``LipmScenario.method`` picks the balance
-controller block, named ``cp_mpc`` in every variant (``diagrams.balance_controller``): the CP-MPC of
-eq. (6) (``systems/cp_mpc.py``), the instantaneous CP feedback of [15]
-(``systems/cp_feedback.py``) or the ZMP-tracking MPC of [21] (``systems/zmp_mpc.py``). The
-switches of each method (dF on/off, stepping weights and nominal source, DSP scaler) live in
-the sub-configs and are set together with ``method`` by ``diagrams.sweep_backends.apply_method``
-(one table, one shared parameter set); the diagram does not override them, so a YAML or a
-script can still flip a single switch.
+``LipmScenario.method`` (``diagrams/methods.py``) picks the balance block and the stepping and
+DSP-scaler settings of one of the compared methods; every other parameter is shared.
 """
 
 import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.primitives import LogVectorOutput
 
-from diagrams.balance_controller import (
-    CONTROL_LOGGED,
-    METHOD_CONTROLLERS,
-    balance_horizon_samples,
-    make_balance_controller,
-)
+from diagrams.balance_loop import CONTROL_LOGGED, add_balance_loop, add_log_sinks, read_logs
+from diagrams.methods import Method, Proposed
+from diagrams.scenario import load_typed_yaml
 from systems.capture_point import cp_distance_outside
 from systems.cp_feedback import CpFeedbackParams
 from systems.cp_mpc import CpMpcParams
-from systems.dsp_scaler import DspScaler, DspScalerParams
+from systems.dsp_scaler import DspScalerParams
 from systems.footstep_planner import GaitParams, plan_footsteps
 from systems.lipm_plant import LipmParams, LipmPlant
-from systems.pattern_generator import (
-    PatternGeneratorParams,
-    SupportGeometry,
-    WalkingPatternGenerator,
-)
+from systems.pattern_generator import PatternGeneratorParams, SupportGeometry
 from systems.push import Push, PushForce
-from systems.step_adjustment import SteppingController, SteppingParams
-from systems.validation import require_choice, require_in_range, require_positive
+from systems.step_adjustment import SteppingParams
+from systems.validation import require_in_range, require_positive
 from systems.zmp_mpc import ZmpMpcParams
 
 # CoM height [m] above the sole in the walking-ready pose: forward kinematics of
@@ -66,7 +52,9 @@ def _default_lipm() -> LipmParams:
 class LipmScenario:
     """Everything a LIPM walking run needs (YAML-loadable with yaml_load_typed)."""
 
-    method: str = "proposed"  # controller variant, a key of METHOD_CONTROLLERS
+    # the compared method: balance block, stepping and DSP-scaler settings (YAML: a tag,
+    # e.g. !NoStepping {}; see diagrams/methods.py)
+    method: Method = field(default_factory=Proposed)
     gait: GaitParams = field(default_factory=GaitParams)
     pattern: PatternGeneratorParams = field(default_factory=PatternGeneratorParams)
     geometry: SupportGeometry = field(default_factory=SupportGeometry)
@@ -85,7 +73,7 @@ class LipmScenario:
     log_period: float = 0.004  # period of the signal log [s]
 
     def validate(self, prefix: str = "scenario") -> None:
-        require_choice(f"{prefix}.method", self.method, METHOD_CONTROLLERS)
+        self.method.validate(f"{prefix}.method")
         self.gait.validate(f"{prefix}.gait")
         self.pattern.validate(f"{prefix}.pattern")
         self.geometry.validate(f"{prefix}.geometry")
@@ -119,9 +107,10 @@ class LipmScenario:
         )
 
 
-def load_lipm_scenario(path: str) -> LipmScenario:
-    """Read a LipmScenario from YAML (unknown fields are an error)."""
-    scenario = yaml_load_typed(filename=path, schema=LipmScenario)
+def load_lipm_scenario(path_or_text, *, overrides: str | None = None) -> LipmScenario:
+    """Load and validate a LipmScenario from a YAML file path or YAML text; ``overrides``
+    (YAML text) changes fields on top of it. A bad field raises ValueError naming it."""
+    scenario = load_typed_yaml(path_or_text, LipmScenario, overrides=overrides)
     scenario.validate()
     return scenario
 
@@ -134,59 +123,36 @@ LIPM_LOGGED = {
 }
 
 
+# the balance block's solver signals once per MPC period; a sample at t holds the solve of
+# t - Ts (publishes at t precede the update at t), so the first sample is the empty plan
+PER_SOLVE_LOGGED = {"cp_mpc": ("mpc_status", "solver_stats")}
+
+
+def _per_solve_key(system_name: str, port: str) -> str:
+    return f"per_solve_{port}"
+
+
 def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
     """The closed loop. Named systems: pattern_generator, cp_mpc (the balance controller of
     ``scenario.method``), stepping, dsp_scaler, lipm, push; every signal of the contract is
     logged by a sink named ``log_<signal>``."""
     scenario.validate()
     b = DiagramBuilder()
-    zc = scenario.lipm.com_height
-    gen = b.AddNamedSystem(
-        "pattern_generator",
-        WalkingPatternGenerator(
-            gait=scenario.gait,
-            com_height=zc,
-            geometry=scenario.geometry,
-            horizon_samples=balance_horizon_samples(scenario),
-            sample_time=scenario.mpc.sample_time,
-            params=scenario.pattern,
-        ),
-    )
-    mpc = b.AddNamedSystem("cp_mpc", make_balance_controller(scenario, com_height=zc))
-    step = b.AddNamedSystem(
-        "stepping",
-        SteppingController(
-            params=scenario.stepping, omega=gen.core.omega, nominal_ssp_time=scenario.gait.t_ssp
-        ),
-    )
-    dsp = b.AddNamedSystem(
-        "dsp_scaler", DspScaler(params=scenario.dsp_scaler, nominal_dsp_time=scenario.gait.t_dsp)
-    )
+    loop = add_balance_loop(b, scenario=scenario, com_height=scenario.lipm.com_height)
+    gen, mpc = loop.pattern_generator, loop.balance
     lipm = b.AddNamedSystem("lipm", LipmPlant(params=scenario.lipm))
     push = b.AddNamedSystem("push", PushForce(pushes=scenario.resolved_pushes()))
     c = b.Connect
-    c(gen.GetOutputPort("gait_phase"), step.GetInputPort("gait_phase"))
-    c(gen.GetOutputPort("gait_phase"), dsp.GetInputPort("gait_phase"))
-    c(gen.GetOutputPort("horizon"), mpc.GetInputPort("horizon"))
     c(gen.GetOutputPort("support_polygon"), lipm.GetInputPort("support_polygon"))
-    for port in ("capture_point", "com", "com_velocity"):
-        if mpc.HasInputPort(port):
-            c(lipm.GetOutputPort(port), mpc.GetInputPort(port))
-    c(lipm.GetOutputPort("capture_point"), step.GetInputPort("capture_point"))
+    for port, dst in loop.com_inputs().items():
+        c(lipm.GetOutputPort(port), dst)
+    for dst in loop.capture_point_inputs():
+        c(lipm.GetOutputPort("capture_point"), dst)
     c(mpc.GetOutputPort("desired_zmp"), lipm.GetInputPort("zmp_command"))
-    c(mpc.GetOutputPort("footstep_displacement"), step.GetInputPort("footstep_displacement"))
-    c(mpc.GetOutputPort("cp_end_of_ssp"), step.GetInputPort("cp_end_of_ssp"))
-    c(step.GetOutputPort("step_update"), gen.GetInputPort("step_update"))
-    c(step.GetOutputPort("step_update"), dsp.GetInputPort("step_update"))
-    c(step.GetOutputPort("optimal_step"), dsp.GetInputPort("optimal_step"))
-    c(dsp.GetOutputPort("dsp_time"), gen.GetInputPort("dsp_time"))
     c(push.GetOutputPort("force"), lipm.GetInputPort("external_force"))
-    named = {"pattern_generator": gen, "cp_mpc": mpc, "stepping": step, "dsp_scaler": dsp}
-    named.update(lipm=lipm, push=push)
-    for name, ports in LIPM_LOGGED.items():
-        for port in ports:
-            sink = LogVectorOutput(named[name].GetOutputPort(port), b, scenario.log_period)
-            sink.set_name(f"log_{port}")
+    named = {**loop.systems(), "lipm": lipm, "push": push}
+    add_log_sinks(b, named, LIPM_LOGGED, scenario.log_period)
+    add_log_sinks(b, named, PER_SOLVE_LOGGED, scenario.mpc.sample_time, key=_per_solve_key)
     diagram = b.Build()
     diagram.set_name("lipm_walking")
     return diagram
@@ -199,9 +165,10 @@ class LipmResult:
     survived: bool
     fall_time: float | None
     log: dict = field(default_factory=dict)
+    # per MPC solve (all but the last), from the balance block's solver_stats port
     mpc_solve_times: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # wall [s]
     mpc_solve_cpu_times: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # CPU [s]
-    mpc_failures: int = 0
+    mpc_failures: int = 0  # [-] solves that fell back
 
 
 def ends_inside(scenario: LipmScenario, diagram: Diagram, root_context) -> bool:
@@ -221,7 +188,6 @@ def simulate_lipm(scenario: LipmScenario) -> LipmResult:
     ctx = sim.get_mutable_context()
     lipm = diagram.GetSubsystemByName("lipm")
     gen = diagram.GetSubsystemByName("pattern_generator")
-    mpc = diagram.GetSubsystemByName("cp_mpc")
     mid = 0.5 * (gen.core.nominal.initial_left + gen.core.nominal.initial_right)
     lipm.set_initial_state(lipm.GetMyMutableContextFromRoot(ctx), com=mid)
     cp_port = lipm.GetOutputPort("capture_point")
@@ -237,29 +203,22 @@ def simulate_lipm(scenario: LipmScenario) -> LipmResult:
         return EventStatus.Succeeded()
 
     sim.set_monitor(monitor)
-    mpc.solve_log.clear()
     sim.Initialize()
     t_end = scenario.end_time()
     sim.AdvanceTo(t_end)
-    log = {}
-    for name in (port for ports in LIPM_LOGGED.values() for port in ports):
-        sink = diagram.GetSubsystemByName(f"log_{name}")
-        data = sink.FindLog(ctx)
-        log[name] = data.data().T.copy()
-        log["time"] = data.sample_times().copy()
+    log = read_logs(diagram, ctx, LIPM_LOGGED)
+    solves = read_logs(diagram, ctx, PER_SOLVE_LOGGED, key=_per_solve_key)
+    stats = solves["per_solve_solver_stats"][1:]  # the first sample is the empty plan
     survived = fall["t"] is None
     if survived and t_end >= gen.core.nominal.end_time():  # standing at the end: CP inside
         survived = ends_inside(scenario, diagram, ctx)
-    times = np.array([s[1] for s in mpc.solve_log]).reshape(-1, 2)
-    cpu = np.array([s[3] for s in mpc.solve_log]).reshape(-1, 2)
-    failures = int(sum(1 for s in mpc.solve_log if s[2] > 0.5))
     return LipmResult(
         survived=survived,
         fall_time=fall["t"],
         log=log,
-        mpc_solve_times=times,
-        mpc_solve_cpu_times=cpu,
-        mpc_failures=failures,
+        mpc_solve_times=stats[:, 0:2],
+        mpc_solve_cpu_times=stats[:, 2:4],
+        mpc_failures=int(np.count_nonzero(solves["per_solve_mpc_status"][1:, 0] > 0.5)),
     )
 
 

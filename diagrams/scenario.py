@@ -151,19 +151,84 @@ def _unwrap_optional(tp):
     return tp
 
 
+def _variants(tp) -> tuple:
+    """The dataclass options of a Union of two or more dataclasses (a typed variant), else ()."""
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        args = typing.get_args(tp)
+        if len(args) > 1 and all(dataclasses.is_dataclass(a) for a in args):
+            return args
+    return ()
+
+
+@dataclass
+class _Tagged:
+    """A YAML node with a local tag (``!Name {...}``), as read by :class:`_TagLoader`."""
+
+    tag: str
+    value: object
+
+
+class _TagLoader(yaml.SafeLoader):
+    """SafeLoader that reads ``!Name node`` into _Tagged(Name, node) (yaml_load_typed's
+    variant syntax) instead of failing on the tag."""
+
+
+def _construct_tagged(loader, suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        value = loader.construct_mapping(node, deep=True)
+    elif isinstance(node, yaml.SequenceNode):
+        value = loader.construct_sequence(node, deep=True)
+    else:
+        value = loader.construct_scalar(node)
+    return _Tagged(suffix, value)
+
+
+_TagLoader.add_multi_constructor("!", _construct_tagged)
+
+
+def _variant_value(data, options, prefix: str):
+    """(the chosen option, its mapping) of a typed variant; a plain name is accepted where an
+    option has a ``name`` class attribute equal to it (``method: no_stepping``)."""
+    names = {getattr(o, "name", None): o for o in options}
+    tags = {o.__name__: o for o in options}
+    allowed = ", ".join(f"!{t} {{}}" for t in tags)
+    if isinstance(data, _Tagged):
+        if data.tag not in tags:
+            raise ValueError(f"{prefix}: unknown tag !{data.tag} (allowed: {allowed})")
+        return tags[data.tag], data.value
+    if isinstance(data, str):
+        if data in names:
+            return names[data], {}
+        allowed_names = ", ".join(n for n in names if n)
+        raise ValueError(
+            f"{prefix} = {data!r}: must be one of {allowed_names} (or a tag: {allowed})"
+        )
+    if isinstance(data, Mapping):
+        return options[0], data  # no tag: the first option, as yaml_load_typed reads it
+    raise ValueError(f"{prefix} = {data!r}: must be one of {allowed}")
+
+
 def check_fields(data, schema, prefix: str = "scenario") -> None:
     """Raise ValueError naming the first YAML key that ``schema`` does not know, or a value
     of the wrong kind (e.g. a list where a dataclass is expected), with its full path."""
+    options = _variants(schema)
+    if options and data is not None:
+        option, value = _variant_value(data, options, prefix)
+        check_fields(value or {}, option, prefix)
+        return
     schema = _unwrap_optional(schema)
     if data is None:
         return
+    if isinstance(data, _Tagged):
+        raise ValueError(f"{prefix}: unexpected tag !{data.tag}")
     if dataclasses.is_dataclass(schema):
         if not isinstance(data, Mapping):
             raise ValueError(f"{prefix}: expected a mapping of fields, got {data!r}")
         hints = typing.get_type_hints(schema)
+        fields = {f.name for f in dataclasses.fields(schema)}
         for key, value in data.items():
-            if key not in hints:
-                raise ValueError(f"{prefix}.{key}: unknown field (known fields: {sorted(hints)})")
+            if key not in fields:
+                raise ValueError(f"{prefix}.{key}: unknown field (known fields: {sorted(fields)})")
             check_fields(value, hints[key], f"{prefix}.{key}")
         return
     origin = typing.get_origin(schema)
@@ -185,46 +250,113 @@ def check_fields(data, schema, prefix: str = "scenario") -> None:
             raise ValueError(f"{prefix} = {data!r}: must be a number")
         if schema is int and isinstance(data, float):
             raise ValueError(f"{prefix} = {data!r}: must be an integer")
+    elif schema is bool:
+        if not isinstance(data, bool):
+            raise ValueError(f"{prefix} = {data!r}: must be true or false")
+    elif schema is str:
+        if not isinstance(data, str):
+            raise ValueError(f"{prefix} = {data!r}: must be a string")
 
 
-def load_typed_yaml(path_or_text: str | Path, schema):
-    """Read a ``schema`` dataclass tree from a YAML file path or YAML text (not validated).
+def _plain_names_as_tags(data, schema):
+    """``data`` with every typed variant written as a plain name (``method: no_stepping``)
+    replaced by its tagged form, or None when there is none (then the text is used as is)."""
+    changed = False
 
-    Unknown fields are refused with their full path before ``yaml_load_typed`` parses the
-    text. A file without a ``name`` entry gets the file stem as its name. Shared by every
-    scenario loader (TOCABI station, whole-body walking)."""
-    name_from_file = None
+    def walk(value, tp):
+        nonlocal changed
+        options = _variants(tp)
+        if options and isinstance(value, str):
+            option, _ = _variant_value(value, options, "")
+            changed = True
+            return _Tagged(option.__name__, {})
+        if options and isinstance(value, _Tagged):
+            option = {o.__name__: o for o in options}[value.tag]
+            return _Tagged(value.tag, walk(value.value or {}, option))
+        tp = _unwrap_optional(tp)
+        if dataclasses.is_dataclass(tp) and isinstance(value, Mapping):
+            hints = typing.get_type_hints(tp)
+            return {k: walk(v, hints[k]) for k, v in value.items()}
+        return value
+
+    out = walk(data, schema)
+    return out if changed else None
+
+
+class _TagDumper(yaml.SafeDumper):
+    """SafeDumper that writes _Tagged back as ``!Name node``."""
+
+
+_TagDumper.add_representer(
+    _Tagged,
+    lambda dumper, t: dumper.represent_mapping(f"!{t.tag}", t.value or {}),
+)
+
+
+def _read_yaml(path_or_text: str | Path, what: str) -> tuple[str, str | None]:
+    """(text, file stem or None) of a YAML file path or YAML text; ValueError for a missing
+    file or a directory."""
     if isinstance(path_or_text, Path) or (
         "\n" not in str(path_or_text) and str(path_or_text).endswith((".yaml", ".yml"))
     ):
         path = Path(path_or_text)
+        if path.is_dir():
+            raise ValueError(f"{what} {str(path)!r} is a directory, not a YAML file")
         if not path.is_file():
-            raise ValueError(f"scenario file {str(path)!r} does not exist")
-        text = path.read_text()
-        name_from_file = path.stem
-    else:
-        text = str(path_or_text)
+            raise ValueError(f"{what} file {str(path)!r} does not exist")
+        return path.read_text(), path.stem
+    return str(path_or_text), None
+
+
+def _parse(text: str, schema, what: str):
+    """Check ``text`` against ``schema`` (field paths in errors); returns (data, text to give
+    yaml_load_typed)."""
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_TagLoader)
     except yaml.YAMLError as err:
-        raise ValueError(f"scenario: invalid YAML: {err}") from err
-    data = data or {}
+        raise ValueError(f"{what}: invalid YAML: {err}") from err
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{what}: expected a mapping of fields, got {data!r}")
     check_fields(data, schema)
+    tagged = _plain_names_as_tags(data, schema)
+    if tagged is not None:
+        text = yaml.dump(tagged, Dumper=_TagDumper, sort_keys=False)
+    return data, text
+
+
+def load_typed_yaml(path_or_text: str | Path, schema, *, overrides: str | None = None):
+    """Read a ``schema`` dataclass tree from a YAML file path or YAML text (not validated),
+    with ``overrides`` (YAML text, e.g. from ``--scenario-text``) applied on top of it.
+
+    Unknown fields and values of the wrong kind are refused with their full path before
+    ``yaml_load_typed`` parses the text. A file without a ``name`` entry gets the file stem as
+    its name (when the schema has one). Shared by every scenario loader."""
+    text, stem = _read_yaml(path_or_text, "scenario")
+    data, text = _parse(text, schema, "scenario")
     try:
         result = yaml_load_typed(schema=schema, data=text) if data else schema()
     except (RuntimeError, TypeError, ValueError, AssertionError) as err:
         raise ValueError(f"scenario: {err}") from err
-    if name_from_file is not None and "name" not in data:
-        result.name = name_from_file
+    has_name = any(f.name == "name" for f in dataclasses.fields(schema))
+    if stem is not None and "name" not in data and has_name:
+        result.name = stem
+    if overrides:
+        extra, extra_text = _parse(overrides, schema, "scenario text")
+        try:
+            result = yaml_load_typed(schema=schema, data=extra_text, defaults=result)
+        except (RuntimeError, TypeError, ValueError, AssertionError) as err:
+            raise ValueError(f"scenario text: {err}") from err
     return result
 
 
-def load_scenario(path_or_text: str | Path, *, joint_names=None) -> Scenario:
+def load_scenario(path_or_text: str | Path, *, joint_names=None, overrides=None) -> Scenario:
     """Load and validate a Scenario from a YAML file path or YAML text.
 
     ``joint_names`` (e.g. models.ACTUATED_JOINT_NAMES) enables the joint-name checks of gains
     and pose overrides. A scenario file without ``name`` is named after the file stem.
     """
-    scenario = load_typed_yaml(path_or_text, Scenario)
+    scenario = load_typed_yaml(path_or_text, Scenario, overrides=overrides)
     scenario.validate(joint_names=joint_names)
     return scenario

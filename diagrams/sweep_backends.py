@@ -8,22 +8,8 @@
 - :class:`SyntheticBackend`: a closed-form survival threshold per direction, for tests and
   benchmarks of the runner (optionally slow, or raising after k trials to mimic a kill).
 
-Methods (issue 5; ``apply_method`` maps a name to switches of the scenario tree, the shared
-parameters are never tuned per method):
-
-- ``proposed``: CP-MPC with dF, stepping fed dF_1 and xi_T (500:1:1000), DSP scaler off
-  (Fig. 3(b)); ``proposed_dsp``: the same with the DSP scaler on (Fig. 4(b)).
-- ``cpmpc_khadiv``: previous CP-MPC [11] (no dF) + stepping of [24] from the plan (1:5:1000).
-- ``cp_feedback_khadiv``: instantaneous CP feedback [15] (``systems/cp_feedback.py``) +
-  stepping [24] from the plan (1:5:1000).
-- ``zmp_mpc_stepping``: ZMP-tracking MPC with footstep variables [21]
-  (``systems/zmp_mpc.py``) + our stepping fed its dF_1 and end-of-SSP CP (500:1:1000).
-- ``no_stepping``: fixed footsteps, MPC ZMP only (no dF): the floor.
-
-Both scenarios (``LipmScenario``, the whole-body ``WalkingScenario``) have a ``method``
-field, set too: it picks the balance-controller block
-(``diagrams.balance_controller.METHOD_CONTROLLERS``). A scenario without one runs the CP-MPC,
-so the two methods that need another block raise NotImplementedError there.
+Methods: the names of ``diagrams.methods.METHODS``; ``apply_method`` gives the scenario of
+a trial its method (the shared parameters are never changed per method).
 """
 
 from __future__ import annotations
@@ -35,106 +21,12 @@ import math
 from dataclasses import dataclass
 
 from diagrams.disturbance_polygon import SweepCase
+from diagrams.methods import METHODS as METHOD_CLASSES
+from diagrams.methods import apply_method
 from diagrams.sweep_runner import SimulatorBackend, TrialResult
 from systems.push import Push
 
-OUR_STEPPING_WEIGHTS = (500.0, 1.0, 1000.0)  # w_F : w_tau : w_b of the paper's stepping QP
-KHADIV_STEPPING_WEIGHTS = (1.0, 5.0, 1000.0)  # w_F : w_tau : w_b of [24]
-
-# method -> {dotted scenario field: value}
-METHOD_SWITCHES: dict[str, dict | None] = {
-    "proposed": {
-        "mpc.enable_footstep_adjustment": True,
-        "stepping.enabled": True,
-        "stepping.nominal_source": "mpc",
-        "stepping.weights": OUR_STEPPING_WEIGHTS,
-        "dsp_scaler.enabled": False,
-    },
-    "proposed_dsp": {
-        "mpc.enable_footstep_adjustment": True,
-        "stepping.enabled": True,
-        "stepping.nominal_source": "mpc",
-        "stepping.weights": OUR_STEPPING_WEIGHTS,
-        "dsp_scaler.enabled": True,
-    },
-    "cpmpc_khadiv": {
-        "mpc.enable_footstep_adjustment": False,
-        "stepping.enabled": True,
-        "stepping.nominal_source": "plan",
-        "stepping.weights": KHADIV_STEPPING_WEIGHTS,
-        "dsp_scaler.enabled": False,
-    },
-    "cp_feedback_khadiv": {
-        "mpc.enable_footstep_adjustment": False,  # unused by the CP feedback: no dF anywhere
-        "stepping.enabled": True,
-        "stepping.nominal_source": "plan",
-        "stepping.weights": KHADIV_STEPPING_WEIGHTS,
-        "dsp_scaler.enabled": False,
-    },
-    "zmp_mpc_stepping": {
-        "zmp_mpc.enable_footstep_adjustment": True,
-        "stepping.enabled": True,
-        "stepping.nominal_source": "mpc",
-        "stepping.weights": OUR_STEPPING_WEIGHTS,
-        "dsp_scaler.enabled": False,
-    },
-    "no_stepping": {
-        "mpc.enable_footstep_adjustment": False,
-        "stepping.enabled": False,
-        "dsp_scaler.enabled": False,
-    },
-}
-# methods whose balance controller is not the CP-MPC (needs a scenario with a ``method`` field)
-OTHER_BLOCK = {
-    "cp_feedback_khadiv": "the instantaneous CP feedback block [15] (systems/cp_feedback.py)",
-    "zmp_mpc_stepping": "the ZMP-MPC block [21] (systems/zmp_mpc.py)",
-}
-METHODS = tuple(METHOD_SWITCHES)
-
-
-def _set_field(scenario, dotted: str, value, method: str) -> None:
-    *parents, leaf = dotted.split(".")
-    obj = scenario
-    for name in parents:
-        if not hasattr(obj, name):
-            raise NotImplementedError(
-                f"method {method!r}: the scenario has no {name!r} (needed for {dotted})"
-            )
-        obj = getattr(obj, name)
-    if leaf == "weights":  # w_F : w_tau : w_b of SteppingParams
-        w_f, w_tau, w_b = value
-        targets = {
-            "weight_step_location": [w_f, w_f],
-            "weight_step_time": w_tau,
-            "weight_cp_offset": [w_b, w_b],
-        }
-    else:
-        targets = {leaf: value}
-    for name, v in targets.items():
-        if not hasattr(obj, name):
-            raise NotImplementedError(
-                f"method {method!r}: switch {'.'.join(parents + [name])} does not exist"
-            )
-        setattr(obj, name, copy.deepcopy(v))
-
-
-def apply_method(scenario, method: str):
-    """A deep copy of ``scenario`` with ``method`` (if it has the field) and its switches set."""
-    if method not in METHOD_SWITCHES:
-        raise ValueError(f"method = {method!r}: must be one of {list(METHOD_SWITCHES)}")
-    switches = METHOD_SWITCHES[method]
-    has_field = hasattr(scenario, "method")
-    if method in OTHER_BLOCK and not has_field:
-        raise NotImplementedError(
-            f"method {method!r} needs {OTHER_BLOCK[method]}, which "
-            f"{type(scenario).__name__} cannot select (no 'method' field)"
-        )
-    out = copy.deepcopy(scenario)
-    if has_field:
-        out.method = method
-    for dotted, value in switches.items():
-        _set_field(out, dotted, value, method)
-    return out
+METHODS = tuple(METHOD_CLASSES)
 
 
 def apply_case(scenario, case: SweepCase):
@@ -362,17 +254,8 @@ class SyntheticBackend(SimulatorBackend):
     def __init__(self, *, base=60.0, scales=None, delay=0.0, fail_after=None, push_duration=0.2):
         super().__init__()
         self.base = float(base)
-        self.scales = dict(
-            scales
-            or {
-                "proposed": 1.0,
-                "proposed_dsp": 1.05,
-                "cpmpc_khadiv": 0.9,
-                "cp_feedback_khadiv": 0.8,
-                "zmp_mpc_stepping": 0.7,
-                "no_stepping": 0.6,
-            }
-        )
+        # default: one smooth threshold scale per method of the registry, in its order
+        self.scales = dict(scales or {m: 1.0 - 0.08 * i for i, m in enumerate(METHODS)})
         self.delay = float(delay)
         self.fail_after = fail_after
         self.push_duration = float(push_duration)

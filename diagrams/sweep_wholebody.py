@@ -37,7 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from diagrams.disturbance_polygon import SweepCase
-from diagrams.sweep_backends import ScenarioBackend, apply_case, apply_method
+from diagrams.methods import apply_method
+from diagrams.sweep_backends import ScenarioBackend, apply_case
 from diagrams.sweep_runner import TrialResult
 
 

@@ -32,27 +32,19 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     AffineSystem,
     ConstantVectorSource,
-    LogVectorOutput,
     MatrixGain,
     Multiplexer,
 )
 
 import models
-from diagrams.balance_controller import (
-    CONTROL_LOGGED,
-    balance_horizon_samples,
-    make_balance_controller,
-)
+from diagrams.balance_loop import CONTROL_LOGGED, add_balance_loop, add_log_sinks, read_logs
 from diagrams.tocabi_station import TocabiStation, make_tocabi_station
 from diagrams.walking_scenario import WalkingScenario
 from systems.capture_point import cp_distance_outside
 from systems.com_trajectory import ComTrajectory
-from systems.dsp_scaler import DspScaler
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
 from systems.meshcat_recording import MarkerRecorder, start_recording
-from systems.pattern_generator import WalkingPatternGenerator
 from systems.state_estimator import StateEstimatorSystem
-from systems.step_adjustment import SteppingController
 from systems.swing_foot import SwingFootTrajectory
 from systems.swing_tilt_compensation import SwingTiltCompensation
 from systems.velocity_feedforward import VelocityFeedforward
@@ -114,27 +106,17 @@ class WalkingSimulation:
     meshcat: object = None
     systems: dict = field(default_factory=dict)  # name -> subsystem
 
-    def _log_sinks(self):
-        """(log key, VectorLogSink) of every logged signal."""
-        for sysname, ports in LOGGED.items():
-            for port in ports:
-                key = log_key(sysname, port)
-                yield key, self.diagram.GetSubsystemByName(f"log_{key}")
-
     def clear_logs(self, root_context) -> None:
         """Empty every signal log. The logs live in the Context outside its state, so a
         branch restored from a saved Context keeps appending to them unless cleared."""
-        for _, sink in self._log_sinks():
-            sink.FindMutableLog(root_context).Clear()
+        for sysname, ports in LOGGED.items():
+            for port in ports:
+                sink = self.diagram.GetSubsystemByName(f"log_{log_key(sysname, port)}")
+                sink.FindMutableLog(root_context).Clear()
 
     def log(self, root_context) -> dict[str, np.ndarray]:
         """Every logged signal: key -> (samples, size) array; 'time' -> (samples,)."""
-        out = {}
-        for key, sink in self._log_sinks():
-            data = sink.FindLog(root_context)
-            out[key] = data.data().T.copy()
-            out["time"] = data.sample_times().copy()
-        return out
+        return read_logs(self.diagram, root_context, LOGGED, key=log_key)
 
 
 def _add_markers(builder, meshcat, period, sub) -> None:
@@ -198,26 +180,9 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     est = add(
         "state_estimator", StateEstimatorSystem(plant=station.plant, params=s.state_estimator)
     )
-    gen = add(
-        "pattern_generator",
-        WalkingPatternGenerator(
-            gait=s.gait,
-            com_height=zc,
-            geometry=s.geometry,
-            horizon_samples=balance_horizon_samples(s),
-            sample_time=s.mpc.sample_time,
-            params=s.pattern,
-        ),
-    )
-    mpc = add(
-        "cp_mpc",
-        make_balance_controller(s, com_height=zc),
-    )
-    step = add(
-        "stepping",
-        SteppingController(params=s.stepping, omega=gen.core.omega, nominal_ssp_time=s.gait.t_ssp),
-    )
-    dsp = add("dsp_scaler", DspScaler(params=s.dsp_scaler, nominal_dsp_time=s.gait.t_dsp))
+    loop = add_balance_loop(b, scenario=s, com_height=zc)
+    sub.update(loop.systems())
+    gen, mpc, step = loop.pattern_generator, loop.balance, loop.stepping
     swing = add("swing_foot", SwingFootTrajectory(params=s.swing_foot))
     zmp = add("zmp_controller", ZmpController(params=s.zmp_controller))
     com = add("com_trajectory", ComTrajectory(params=s.com_trajectory))
@@ -225,32 +190,24 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     c = b.Connect
     c(st.GetOutputPort("state"), est.GetInputPort("state"))
     c(st.GetOutputPort("contact_results"), est.GetInputPort("contact_results"))
-    for dst in (mpc, step, com):
-        if dst.HasInputPort("capture_point"):
-            c(est.GetOutputPort("capture_point"), dst.GetInputPort("capture_point"))
-    for port in ("com", "com_velocity"):  # the ZMP-MPC of method 4: the measured CoM x, y
-        if mpc.HasInputPort(port):
-            xy = b.AddNamedSystem(f"{port}_xy", MatrixGain(np.eye(2, 3)))
-            c(est.GetOutputPort(port), xy.get_input_port())
-            c(xy.get_output_port(), mpc.GetInputPort(port))
+    for dst in (*loop.capture_point_inputs(), com.GetInputPort("capture_point")):
+        c(est.GetOutputPort("capture_point"), dst)
+    for port, dst in loop.com_inputs().items():  # the ZMP-MPC of method 4: the CoM x, y
+        xy = b.AddNamedSystem(f"{port}_xy", MatrixGain(np.eye(2, 3)))
+        c(est.GetOutputPort(port), xy.get_input_port())
+        c(xy.get_output_port(), dst)
     c(est.GetOutputPort("com"), com.GetInputPort("com"))
     c(est.GetOutputPort("foot_positions"), gen.GetInputPort("measured_foot_positions"))
     c(est.GetOutputPort("normal_forces"), gen.GetInputPort("foot_normal_forces"))
     c(est.GetOutputPort("left_foot_wrench"), zmp.GetInputPort("left_foot_wrench"))
     c(est.GetOutputPort("right_foot_wrench"), zmp.GetInputPort("right_foot_wrench"))
-    c(gen.GetOutputPort("horizon"), mpc.GetInputPort("horizon"))
-    for dst in (step, dsp, swing, zmp):
+    for dst in (swing, zmp):
         c(gen.GetOutputPort("gait_phase"), dst.GetInputPort("gait_phase"))
     for dst in (swing, zmp):
         c(gen.GetOutputPort("foot_positions"), dst.GetInputPort("foot_positions"))
     for dst in (zmp, com):
         c(mpc.GetOutputPort("desired_zmp"), dst.GetInputPort("desired_zmp"))
-    c(mpc.GetOutputPort("footstep_displacement"), step.GetInputPort("footstep_displacement"))
-    c(mpc.GetOutputPort("cp_end_of_ssp"), step.GetInputPort("cp_end_of_ssp"))
-    for dst in (gen, dsp, swing):
-        c(step.GetOutputPort("step_update"), dst.GetInputPort("step_update"))
-    c(step.GetOutputPort("optimal_step"), dsp.GetInputPort("optimal_step"))
-    c(dsp.GetOutputPort("dsp_time"), gen.GetInputPort("dsp_time"))
+    c(step.GetOutputPort("step_update"), swing.GetInputPort("step_update"))
     # foot target [x, y, z + dz, roll, pitch, yaw] = M [pose (x, y, z, yaw); offset (dz, r, p)]
     m = np.zeros((6, 7))
     m[0, 0] = m[1, 1] = m[2, 2] = m[2, 4] = m[3, 5] = m[4, 6] = m[5, 3] = 1.0
@@ -292,10 +249,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     if s.joint_pd.inertial_feedforward:
         c(com.GetOutputPort("com_acceleration_desired"), st.GetInputPort("com_acceleration"))
 
-    for sysname, ports in LOGGED.items():
-        for port in ports:
-            sink = LogVectorOutput(sub[sysname].GetOutputPort(port), b, s.log_period)
-            sink.set_name(f"log_{log_key(sysname, port)}")
+    add_log_sinks(b, sub, LOGGED, s.log_period, key=log_key)
     if meshcat is not None and s.visualization.markers:
         _add_markers(b, meshcat, s.visualization.publish_period, sub)
     diagram = b.Build()

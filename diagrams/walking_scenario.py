@@ -4,11 +4,12 @@
 pose, joint PD, pushes, fall detection, visualisation, output_dir) with one sub-config per
 block of the paper's Fig. 1 (each the block's own dataclass, defaults in its module):
 gait (footstep planner), pattern, geometry (support and dF bounds), mpc (CP-MPC),
-cp_feedback and zmp_mpc (the balance controllers of comparison methods 3 and 4, picked by
-``method``), stepping (eq. 7), dsp_scaler (eq. 8), swing_foot, zmp_controller, com_trajectory,
-whole_body_ik and state_estimator; plus the walking run's own settings below. Two walking
-defaults differ from the blocks' own (reasons at _default_mpc / _default_zmp): mpc.w_step
-0.01 and zmp_controller.ankle_angle_limit 0.05 rad.
+cp_feedback and zmp_mpc (the balance blocks of comparison methods 3 and 4), stepping (eq. 7),
+dsp_scaler (eq. 8), swing_foot, zmp_controller, com_trajectory,
+whole_body_ik and state_estimator; ``method`` (``diagrams/methods.py``) picks the balance
+block and the stepping and DSP-scaler settings; plus the walking run's own settings below.
+Two walking defaults differ from the blocks' own (reasons at _default_mpc /
+_default_zmp): mpc.w_step 0.01 and zmp_controller.ankle_angle_limit 0.05 rad.
 
 One LIPM height: ``lipm_height`` (None = the CoM height of the walking-ready standing pose of
 the model, computed at build time) is given to the pattern generator, the CP-MPC, the state
@@ -30,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import models
-from diagrams.balance_controller import METHOD_CONTROLLERS
+from diagrams.methods import Method, Proposed
 from diagrams.scenario import Scenario, _unwrap_optional, load_typed_yaml
 from systems.com_trajectory import ComTrajectoryParams
 from systems.cp_feedback import CpFeedbackParams
@@ -71,9 +72,9 @@ class WalkingScenario(Scenario):
     """Everything a whole-body walking run needs (see the module docstring)."""
 
     name: str = "walk_in_place"
-    # controller variant, a key of diagrams.balance_controller.METHOD_CONTROLLERS; its
-    # switches (dF, stepping weights, DSP scaler) are set by diagrams.sweep_backends.apply_method
-    method: str = "proposed"
+    # the compared method: balance block, stepping and DSP-scaler settings (YAML: a tag,
+    # e.g. !NoStepping {}; see diagrams/methods.py)
+    method: Method = field(default_factory=Proposed)
     gait: GaitParams = field(default_factory=GaitParams)
     pattern: PatternGeneratorParams = field(default_factory=PatternGeneratorParams)
     geometry: SupportGeometry = field(default_factory=SupportGeometry)
@@ -102,7 +103,7 @@ class WalkingScenario(Scenario):
 
     def validate(self, prefix: str = "scenario", joint_names=None) -> None:
         super().validate(prefix, joint_names=joint_names)
-        require_choice(f"{prefix}.method", self.method, METHOD_CONTROLLERS)
+        self.method.validate(f"{prefix}.method")
         if self.lipm_height is not None:
             require_in_range(f"{prefix}.lipm_height", self.lipm_height, 0.5, 1.2, unit="m")
         require_nonnegative(f"{prefix}.stand_after_walk", self.stand_after_walk, unit="s")
@@ -169,9 +170,12 @@ def resolve_annotations(schema) -> None:
         resolve_annotations(hints[f.name])
 
 
-def load_walking_scenario(path_or_text: "str | Path") -> "WalkingScenario":
-    """Load and validate a WalkingScenario from a YAML file path or YAML text."""
+def load_walking_scenario(
+    path_or_text: "str | Path", *, overrides: str | None = None
+) -> "WalkingScenario":
+    """Load and validate a WalkingScenario from a YAML file path or YAML text; ``overrides``
+    (YAML text) changes fields on top of it."""
     resolve_annotations(WalkingScenario)
-    scenario = load_typed_yaml(path_or_text, WalkingScenario)
+    scenario = load_typed_yaml(path_or_text, WalkingScenario, overrides=overrides)
     scenario.validate(joint_names=models.ACTUATED_JOINT_NAMES)
     return scenario

@@ -19,18 +19,12 @@ import sys
 from pathlib import Path
 
 from diagrams.disturbance_polygon import PAPER_CASES, PAPER_DIRECTIONS_DEG, SweepCase
-from diagrams.sweep_backends import METHODS, LipmBackend, SyntheticBackend
+from diagrams.methods import FIGURE_METHODS, METHODS
+from diagrams.sweep_backends import LipmBackend, SyntheticBackend
 from diagrams.sweep_runner import SweepSpec, run_sweep
 
 DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "dp_lipm.yaml"
-# The paper's four methods of Fig. 3(b) and the "no stepping" floor.
-FIG3B_METHODS = (
-    "proposed",
-    "cpmpc_khadiv",
-    "cp_feedback_khadiv",
-    "zmp_mpc_stepping",
-    "no_stepping",
-)
+FIG3B_METHODS = FIGURE_METHODS["3b"]  # the paper's four methods and the no-stepping floor
 SETTINGS = {
     # few directions, coarse bisection: minutes on 2 cores
     "quick": dict(directions=(0.0, 90.0, 180.0, 270.0), tolerance=10.0, low=5.0, high=125.0),
@@ -46,7 +40,7 @@ def figure_cases(figure: str):
     cases = tuple(
         SweepCase(name=f"p30_dsp{t:.1f}", fraction_left=0.3, t_dsp=t) for t in (0.3, 0.2, 0.1)
     )
-    return ("proposed", "proposed_dsp"), cases
+    return FIGURE_METHODS["4b"], cases
 
 
 def main(argv=None) -> int:

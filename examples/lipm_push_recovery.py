@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from diagrams.lipm_walking import load_lipm_scenario, simulate_lipm  # noqa: E402
+from diagrams.methods import Proposed  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE.parent / "out"
@@ -116,7 +117,7 @@ def main():
     fig4 = load_lipm_scenario(str(HERE / "scenarios" / "lipm_fig4a.yaml"))
     r4 = simulate_lipm(fig4)
     report("Fig. 4(a) 30 % left, scaler on", r4)
-    off = dataclasses.replace(fig4, dsp_scaler=dataclasses.replace(fig4.dsp_scaler, enabled=False))
+    off = dataclasses.replace(fig4, method=Proposed())
     r4off = simulate_lipm(off)
     report("Fig. 4(a) 30 % left, scaler off", r4off)
     plot_fig4a(r4, r4off, fig4.resolved_pushes()[0], OUT / "lipm_fig4a.png")

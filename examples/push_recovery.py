@@ -1,19 +1,21 @@
 """The paper's Fig. 3(a) on the whole robot: walking in place, TOCABI is pushed 225 N in -x for
 0.2 s at SSP 5 (left support, 70 % of the swing left) and recovers by stepping back.
 
-    python examples/push_recovery.py [--scenario path.yaml] [--out dir] [--force N]
-                                     [--no-stepping]
+    python examples/push_recovery.py [--scenario path.yaml] [--scenario-text YAML]
+                                     [--out dir] [--force N] [--no-stepping]
 
 Writes <out>/push_recovery.html (Meshcat recording with the CoM, measured CP, desired and
 measured ZMP, planned and adjusted footsteps and the push arrow), .png (reference ZMP, desired
 ZMP, dF_x,1 and CP error; foot x with the optimised step time; SSP flag and T_dsp) and .npz
 (every logged signal), and prints whether the robot stayed up. --no-stepping runs the floor
-of the comparison: fixed footsteps, the MPC's ZMP only (no dF, no stepping QP, no DSP scaler).
+of the comparison: fixed footsteps, the MPC's ZMP only (the same as --scenario-text
+'method: no_stepping'); --scenario-text changes any field of the scenario.
 """
 
 import argparse
 from pathlib import Path
 
+from diagrams.methods import NoStepping
 from diagrams.walking_report import run_walking
 from diagrams.walking_scenario import load_walking_scenario
 
@@ -23,12 +25,13 @@ DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "push_recovery.yaml"
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO)
+    parser.add_argument("--scenario-text", default=None, help="YAML overrides of the scenario")
     parser.add_argument("--out", type=Path, default=None, help="output directory")
     parser.add_argument("--force", type=float, default=None, help="push magnitude [N]")
     parser.add_argument("--no-stepping", action="store_true", help="fixed footsteps")
     args = parser.parse_args(argv)
 
-    scenario = load_walking_scenario(args.scenario)
+    scenario = load_walking_scenario(args.scenario, overrides=args.scenario_text)
     if args.out is not None:
         scenario.output_dir = str(args.out)
     if args.force is not None:
@@ -36,9 +39,7 @@ def main(argv=None) -> int:
             push.magnitude = args.force
     if args.no_stepping:
         scenario.name += "_no_stepping"
-        scenario.stepping.enabled = False
-        scenario.mpc.enable_footstep_adjustment = False
-        scenario.dsp_scaler.enabled = False
+        scenario.method = NoStepping()
     push = scenario.resolved_pushes()[0]
     window = (push.start_time - 1.5, push.start_time + 3.5)
     outcome, _, summary, paths = run_walking(scenario, window=window)

@@ -33,6 +33,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.capture_point import cp_discretisation, cp_end_of_step, natural_frequency
+from systems.footstep_mpc import SOLVER_STATS_SIZE
 from systems.mpc_horizon import MpcHorizon
 from systems.validation import require_finite, require_in_range
 
@@ -97,13 +98,13 @@ class CpFeedbackController(LeafSystem):
     """Instantaneous CP feedback, ports as ``CpMpcController`` (see the module docstring).
 
     Inputs ``capture_point`` (2), ``horizon`` (abstract MpcHorizon). Outputs ``desired_zmp`` (2),
-    ``footstep_displacement`` (2, zero), ``cp_end_of_ssp`` (2), ``mpc_status`` (1, zero); all
+    ``footstep_displacement`` (2, zero), ``cp_end_of_ssp`` (2), ``mpc_status`` (1, zero),
+    ``solver_stats`` (4, zero); all
     on demand (direct feedthrough)."""
 
     def __init__(self, *, params: CpFeedbackParams, com_height: float):
         LeafSystem.__init__(self)
         self.core = CpFeedback(params=params, com_height=com_height)
-        self.solve_log: list = []  # no solves (the CP-MPC's benchmark hook stays empty)
         self._cp_in = self.DeclareVectorInputPort("capture_point", 2)
         self._hz_in = self.DeclareAbstractInputPort("horizon", AbstractValue.Make(object()))
         deps = {self._cp_in.ticket(), self._hz_in.ticket()}
@@ -117,18 +118,18 @@ class CpFeedbackController(LeafSystem):
                 self._calc(fn),
                 prerequisites_of_calc=deps,
             )
-        self.DeclareVectorOutputPort(
-            "footstep_displacement",
-            BasicVector(2),
-            self._calc(lambda c: np.zeros(2)),
-            prerequisites_of_calc={self.nothing_ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "mpc_status",
-            BasicVector(1),
-            self._calc(lambda c: np.zeros(1)),
-            prerequisites_of_calc={self.nothing_ticket()},
-        )
+        # no footstep variable, no solve: constant zeros (the MPCs' ports, for the same wiring)
+        for name, size in (
+            ("footstep_displacement", 2),
+            ("mpc_status", 1),
+            ("solver_stats", SOLVER_STATS_SIZE),
+        ):
+            self.DeclareVectorOutputPort(
+                name,
+                BasicVector(size),
+                self._calc(lambda c, size=size: np.zeros(size)),
+                prerequisites_of_calc={self.nothing_ticket()},
+            )
 
     def _value(self, context):
         return self.core.evaluate(self._hz_in.Eval(context), self._cp_in.Eval(context))

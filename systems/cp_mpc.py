@@ -19,48 +19,18 @@ and m_max); each solve updates the cost, A_p and the bounds, and runs OSQP.
 
 import logging
 import math
-import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from systems.capture_point import cp_prediction_matrices, natural_frequency
+from systems.footstep_mpc import CpMpcPlan, FootstepMpc, declare_plan_state_and_outputs
 from systems.mpc_horizon import MpcHorizon
 from systems.validation import require_finite, require_in_range, require_positive
 
 _log = logging.getLogger(__name__)
-
-
-def osqp_solver(params, *, polishing: bool):
-    """(OsqpSolver, SolverOptions) with ``params``' eps_abs, eps_rel and max_iter, warm
-    starting on (OSQP 1.x option names); shared by the CP-MPC and the ZMP-MPC."""
-    solver, options = OsqpSolver(), SolverOptions()
-    sid = solver.solver_id()
-    for name, value in (
-        ("eps_abs", params.eps_abs),
-        ("eps_rel", params.eps_rel),
-        ("max_iter", int(params.max_iter)),
-        ("polishing", int(polishing)),
-        ("warm_starting", 1),
-        ("verbose", 0),
-    ):
-        options.SetOption(sid, name, value)
-    return solver, options
-
-
-def axis_program(n: int, m: int, hessian):
-    """One axis' QP over z = [ZMP inputs (n); footstep displacements (m)], built once:
-    (prog, z, quadratic cost, ZMP constraint (2n rows, bounds set per solve), dF box)."""
-    prog = MathematicalProgram()
-    z = prog.NewContinuousVariables(n + m, "z")
-    cost = prog.AddQuadraticCost(hessian, np.zeros(n + m), z, is_convex=True)
-    a_p = np.vstack([np.hstack([np.eye(n), np.zeros((n, m))])] * 2)
-    zmp = prog.AddLinearConstraint(a_p, -np.ones(2 * n), np.ones(2 * n), z)
-    step = prog.AddBoundingBoxConstraint(np.zeros(m), np.zeros(m), z[n:])
-    return prog, z, cost, zmp, step
 
 
 @dataclass
@@ -77,7 +47,6 @@ class CpMpcParams:
     w_zmp_rate: float = 1.0  # ZMP-rate weight w_p [1/m^2] (kw2024: 1.0)
     w_step: float = 100.0  # footstep-displacement weight w_f [1/m^2] (kw2024: 0.001)
     rate_about_reference: bool = True  # rate term on p - p_ref (True) or on p (eq. 5 literally)
-    enable_footstep_adjustment: bool = True  # False: dF pinned to the plan ("previous CP-MPC")
     eps_abs: float = 1e-5  # OSQP absolute tolerance [-]
     eps_rel: float = 1e-5  # OSQP relative tolerance [-]
     max_iter: int = 10000  # OSQP iteration limit [-]
@@ -108,31 +77,22 @@ class CpMpcParams:
         return w
 
 
-@dataclass
-class CpMpcPlan:
-    """One MPC solution (both axes). zmp (N, 2) = P; df (m, 2) = dF; xi (N+1, 2) predicted CP
-    from xi_0; xi_T the predicted CP at the end of the current SSP; status 0 solved, 1 fallback."""
+class CpMpc(FootstepMpc):
+    """Numpy/MathematicalProgram core: ``solve(horizon, cp)`` -> ``CpMpcPlan``.
+    ``footstep_adjustment`` False pins dF to the plan (the previous CP-MPC [11])."""
 
-    t0: float = 0.0
-    zmp: np.ndarray | None = None
-    df: np.ndarray | None = None
-    xi: np.ndarray | None = None
-    xi_T: np.ndarray = field(default_factory=lambda: np.zeros(2))
-    status: float = 0.0
-    first_landing: int = -1
-    solve_time: np.ndarray = field(default_factory=lambda: np.zeros(2))  # wall [s] per axis
-    solve_cpu_time: np.ndarray = field(default_factory=lambda: np.zeros(2))  # thread CPU [s]
-
-
-class CpMpc:
-    """Numpy/MathematicalProgram core: ``solve(horizon, cp)`` -> ``CpMpcPlan``."""
-
-    def __init__(self, *, params: CpMpcParams, com_height: float, max_footsteps: int):
+    def __init__(
+        self,
+        *,
+        params: CpMpcParams,
+        com_height: float,
+        max_footsteps: int,
+        footstep_adjustment: bool = True,
+    ):
         params.validate()
         self.params = params
         self.omega = natural_frequency(com_height)
         n, m = params.horizon_samples, int(max_footsteps)
-        self.n, self.m = n, m
         self.phi, self.gamma = cp_prediction_matrices(self.omega, params.sample_time, n)
         self.w_xi = params.cp_weights()
         diff = np.eye(n) - np.eye(n, k=-1)
@@ -141,8 +101,14 @@ class CpMpc:
         self.hessian = np.zeros((n + m, n + m))
         self.hessian[:n, :n] = 2.0 * hp
         self.hessian[n:, n:] = 2.0 * params.w_step * np.eye(m)
-        self.solver, self.options = osqp_solver(params, polishing=True)
-        self._axes = [axis_program(n, m, self.hessian) for _ in range(2)]
+        self._setup_programs(
+            n=n,
+            m=m,
+            hessian=self.hessian,
+            params=params,
+            polishing=True,
+            footstep_adjustment=footstep_adjustment,
+        )
 
     def linear_cost(self, hz: MpcHorizon, xi0: float, p_last: float, axis: int) -> np.ndarray:
         """b of the cost 0.5 z'Qz + b'z for one axis."""
@@ -160,24 +126,6 @@ class CpMpc:
         )
         return b
 
-    def zmp_constraint(self, hz: MpcHorizon, axis: int):
-        """(A, lb, ub) of the ZMP bounds: rows [I_N, -S_f,lower] >= b_p,lo and
-        [I_N, -S_f,upper] <= b_p,hi (A_p = [I_N, -S_f] of eq. (6), one S_f per bound side)."""
-        n, eye, inf = self.n, np.eye(self.n), np.full(self.n, np.inf)
-        a = np.vstack(
-            [np.hstack([eye, -hz.s_lower[:, :, axis]]), np.hstack([eye, -hz.s_upper[:, :, axis]])]
-        )
-        lo = np.concatenate([hz.zmp_lb[:, axis], -inf])
-        hi = np.concatenate([inf, hz.zmp_ub[:, axis]])
-        assert a.shape == (2 * n, n + self.m)
-        return a, lo, hi
-
-    def step_bounds(self, hz: MpcHorizon) -> tuple[np.ndarray, np.ndarray]:
-        """dF bounds (m, 2); with footstep adjustment off, dF is pinned to the plan in force."""
-        if self.params.enable_footstep_adjustment:
-            return hz.df_lb, hz.df_ub
-        return hz.df_planned, hz.df_planned
-
     def solve(self, hz: MpcHorizon, cp, *, previous: CpMpcPlan | None = None) -> CpMpcPlan:
         """Solve both axes at hz.t0 from the measured CP ``cp`` (2,)."""
         cp = np.asarray(cp, dtype=float)
@@ -194,8 +142,7 @@ class CpMpc:
             else (hz.p_ref_prev)
         )
         df_lb, df_ub = self.step_bounds(hz)
-        zmp, df, times, cpu, ok = solve_axes(
-            self,
+        zmp, df, times, cpu, ok = self.solve_axes(
             hz,
             costs=[self.linear_cost(hz, cp[axis], p_last[axis], axis) for axis in range(2)],
             hessians=[self.hessian, self.hessian],
@@ -207,15 +154,6 @@ class CpMpc:
         plan = self._plan(hz, cp, zmp, df, 0.0 if ok else 1.0, times)
         plan.solve_cpu_time = cpu
         return plan
-
-    def _shifted(self, previous: CpMpcPlan | None, hz: MpcHorizon):
-        """Previous plan moved on by one sample (and by one footstep if a foot has landed)."""
-        if previous is None or previous.zmp is None:
-            return None
-        zmp = np.vstack([previous.zmp[1:], previous.zmp[-1:]])
-        shift = max(0, hz.first_landing - previous.first_landing)
-        df = np.vstack([previous.df[shift:], np.zeros((min(shift, self.m), 2))])
-        return zmp, df
 
     def _plan(self, hz, cp, zmp, df, status, times) -> CpMpcPlan:
         xi = np.vstack([cp, self.phi[:, None] * cp + self.gamma @ zmp])
@@ -240,92 +178,27 @@ class CpMpc:
         return (xi[i] - zmp[i]) * math.exp(self.omega * dt) + zmp[i]
 
 
-def solve_axes(mpc, hz: MpcHorizon, *, hessians, costs, df_bounds, guess, label, log):
-    """Shared solve loop of the balance MPCs (CP-MPC, ZMP-MPC): per axis, update the cost,
-    the ZMP constraint A_p = [I_N, -S_f] and the dF bounds of the program built once, then solve
-    it with OSQP warm-started from ``guess`` (the previous plan shifted). If either axis fails,
-    both fall back to ``guess`` (or the clipped reference when there is none) and a warning is
-    logged. ``mpc`` has ``_axes``, ``solver``, ``options``, ``n``, ``m``. Returns (zmp (N, 2),
-    dF (m, 2), wall times (2,), CPU times (2,), ok)."""
-    n, m = mpc.n, mpc.m
-    df_lb, df_ub = df_bounds
-    zmp, df = np.zeros((n, 2)), np.zeros((m, 2))
-    times, cpu, ok = np.zeros(2), np.zeros(2), True
-    for axis, (prog, z, cost, zcon, scon) in enumerate(mpc._axes):
-        cost.evaluator().UpdateCoefficients(hessians[axis], costs[axis])
-        zcon.evaluator().UpdateCoefficients(*CpMpc.zmp_constraint(mpc, hz, axis))
-        scon.evaluator().set_bounds(df_lb[:, axis], df_ub[:, axis])
-        x0 = None if guess is None else np.concatenate([guess[0][:, axis], guess[1][:, axis]])
-        t_start, c_start = time.perf_counter(), time.thread_time()
-        result = mpc.solver.Solve(prog, x0, mpc.options)
-        times[axis] = time.perf_counter() - t_start
-        cpu[axis] = time.thread_time() - c_start
-        if result.is_success():
-            sol = result.GetSolution(z)
-            zmp[:, axis], df[:, axis] = sol[:n], sol[n:]
-        else:
-            ok = False
-            log.warning(
-                "%s axis %d at t = %.3f s: OSQP %s; keeping the previous plan, "
-                "shifted by one sample",
-                label,
-                axis,
-                hz.t0,
-                result.get_solution_result(),
-            )
-    if not ok:
-        if guess is None:
-            zmp, df = np.clip(hz.p_ref, hz.zmp_lb, hz.zmp_ub), np.clip(0.0 * df, df_lb, df_ub)
-        else:
-            zmp, df = guess
-    return zmp, df, times, cpu, ok
-
-
-def declare_plan_state_and_outputs(system: LeafSystem, *, sample_time: float):
-    """Declares on ``system`` the sampled plan (abstract state holding a ``CpMpcPlan``, updated
-    by ``system._update`` every ``sample_time``) and the outputs every balance MPC shares:
-    ``desired_zmp`` (P_0), ``footstep_displacement`` (dF_1), ``cp_end_of_ssp`` (xi_T),
-    ``mpc_status`` and ``plan``. Returns the state index."""
-    state = system.DeclareAbstractState(AbstractValue.Make(CpMpcPlan()))
-    system.DeclarePeriodicUnrestrictedUpdateEvent(sample_time, 0.0, system._update)
-    deps = {system.all_state_ticket()}
-
-    def plan_of(context) -> CpMpcPlan:
-        return context.get_abstract_state(state).get_value()
-
-    def vector_calc(fn):
-        def calc(context, output):
-            output.SetFromVector(np.asarray(fn(plan_of(context)), dtype=float))
-
-        return calc
-
-    for name, size, fn in [
-        ("desired_zmp", 2, lambda p: p.zmp[0] if p.zmp is not None else np.zeros(2)),
-        ("footstep_displacement", 2, lambda p: p.df[0] if p.df is not None else np.zeros(2)),
-        ("cp_end_of_ssp", 2, lambda p: p.xi_T),
-        ("mpc_status", 1, lambda p: [p.status]),
-    ]:
-        system.DeclareVectorOutputPort(
-            name, BasicVector(size), vector_calc(fn), prerequisites_of_calc=deps
-        )
-    system.DeclareAbstractOutputPort(
-        "plan",
-        lambda: AbstractValue.Make(CpMpcPlan()),
-        lambda context, output: output.set_value(plan_of(context)),
-        prerequisites_of_calc=deps,
-    )
-    return state
-
-
 class CpMpcController(LeafSystem):
     """50 Hz CP-MPC. Inputs ``capture_point`` (2), ``horizon`` (abstract MpcHorizon from the
     pattern generator). Outputs ``desired_zmp`` (P_0), ``footstep_displacement`` (dF_1),
-    ``cp_end_of_ssp`` (xi_T), ``mpc_status`` (0 solved, 1 fallback) and ``plan`` (CpMpcPlan)."""
+    ``cp_end_of_ssp`` (xi_T), ``mpc_status`` (0 solved, 1 fallback), ``solver_stats`` and
+    ``plan`` (CpMpcPlan); see ``systems.footstep_mpc.declare_plan_state_and_outputs``."""
 
-    def __init__(self, *, params: CpMpcParams, com_height: float, max_footsteps: int):
+    def __init__(
+        self,
+        *,
+        params: CpMpcParams,
+        com_height: float,
+        max_footsteps: int,
+        footstep_adjustment: bool = True,
+    ):
         LeafSystem.__init__(self)
-        self.core = CpMpc(params=params, com_height=com_height, max_footsteps=max_footsteps)
-        self.solve_log: list = []  # (t0, solve_time (2,), status) per solve, for benchmarks
+        self.core = CpMpc(
+            params=params,
+            com_height=com_height,
+            max_footsteps=max_footsteps,
+            footstep_adjustment=footstep_adjustment,
+        )
         self._cp_in = self.DeclareVectorInputPort("capture_point", 2)
         self._hz_in = self.DeclareAbstractInputPort("horizon", AbstractValue.Make(object()))
         self._state = declare_plan_state_and_outputs(self, sample_time=params.sample_time)
@@ -335,8 +208,5 @@ class CpMpcController(LeafSystem):
         hz = self._hz_in.Eval(context)
         plan = self.core.solve(
             hz, self._cp_in.Eval(context), previous=previous if previous.zmp is not None else None
-        )
-        self.solve_log.append(
-            (plan.t0, plan.solve_time.copy(), plan.status, plan.solve_cpu_time.copy())
         )
         state.get_mutable_abstract_state(self._state).set_value(plan)

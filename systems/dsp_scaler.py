@@ -41,7 +41,6 @@ from systems.validation import (
 class DspScalerParams:
     """Parameters of the DSP scaler (eq. (8))."""
 
-    enabled: bool = True  # False: dsp_time = nominal T_dsp always, s = 0
     gain: list[float] = field(default_factory=lambda: [818.0, 234.0])  # K_s x,y, 1/(m s)
     damping: list[float] = field(default_factory=lambda: [20.0, 20.0])  # D_s x,y, 1/s
     max_scale: float = 0.9  # s is clamped to [0, max_scale], max_scale < 1
@@ -77,10 +76,11 @@ STATE_SIZE = 5
 class DspScalerCore:
     """Eq. (8) as a sampled system (numpy, no Diagram): update(state, ...) -> next state."""
 
-    def __init__(self, *, params: DspScalerParams, nominal_dsp_time: float):
+    def __init__(self, *, params: DspScalerParams, nominal_dsp_time: float, enabled: bool = True):
         params.validate()
         require_positive("nominal_dsp_time", nominal_dsp_time, unit="s")
         self.params = params
+        self.enabled = bool(enabled)  # False: dsp_time = nominal T_dsp always, s = 0
         self.nominal_dsp_time = float(nominal_dsp_time)
         self._k = np.asarray(params.gain, float)
         self._d = np.asarray(params.damping, float)
@@ -92,7 +92,7 @@ class DspScalerCore:
 
     def scaled_time(self, scale_state) -> tuple[float, float]:
         """(T_dsp^opt, s_effective) from S: s = ||S||^2 clamped, T = T_dsp (1 - s) >= min."""
-        if not self.params.enabled:
+        if not self.enabled:
             return self.nominal_dsp_time, 0.0
         s = min(float(np.dot(scale_state, scale_state)), self.params.max_scale)
         t_min = min(self.params.min_dsp_time, self.nominal_dsp_time)
@@ -118,7 +118,7 @@ class DspScalerCore:
         opt, fix, g = (np.asarray(v, float) for v in (optimal_step, step_update, gait_phase))
         is_ssp = g[0] > 0.5
         error = np.zeros(2)
-        if self.params.enabled and self.in_window(gait_phase=g, step_update=fix):
+        if self.enabled and self.in_window(gait_phase=g, step_update=fix):
             error = np.abs(opt[:2] - fix[:2])
         new[_S] = scale_state_closed_form(
             s0=prev[_S],
@@ -152,9 +152,9 @@ class DspScaler(LeafSystem):
     ``dsp_scale`` (1: the effective s = 1 - T_dsp^opt / T_dsp).
     """
 
-    def __init__(self, *, params: DspScalerParams, nominal_dsp_time: float):
+    def __init__(self, *, params: DspScalerParams, nominal_dsp_time: float, enabled: bool = True):
         super().__init__()
-        self.core = DspScalerCore(params=params, nominal_dsp_time=nominal_dsp_time)
+        self.core = DspScalerCore(params=params, nominal_dsp_time=nominal_dsp_time, enabled=enabled)
         self._state = self.DeclareDiscreteState(self.core.initial_state())
         self._opt = self.DeclareVectorInputPort("optimal_step", 5).get_index()
         self._fix = self.DeclareVectorInputPort("step_update", 3).get_index()

@@ -6,13 +6,14 @@ tau = exp(w T_ssp^opt), CP offset b. Cost
 subject to box bounds on F, tau and b and to the CP end-of-step dynamics (eq. (3)) written as
 the linear equality  F + b = (xi - F0) e^{-w t} tau + F0.
 
-Nominal values (``nominal_source``):
+Nominal values (``nominal_source``, a constructor argument: the comparison method chooses it,
+with the weights, see ``diagrams/methods.py``):
 - "mpc" (the paper, Sec. V-A): F_nom = F_ref,1 + dF_1, b_nom = xi_T - F_nom with xi_T the
   CP-MPC's predicted CP at the end of the SSP; weights 500:1:1000.
 - "plan" (Khadiv et al. [24], the comparison baseline): F_nom = F_ref,1 and Khadiv's periodic
   offsets for a step d = F_ref,1 - F0 of duration T_nom: b_x = d_x / (e^{wT} - 1),
   b_y = -d_y / (1 + e^{wT}) (the in-place/lateral-alternating form of stepping_2022's formula);
-  weights 1:5:1000 (``SteppingParams.khadiv_baseline()``).
+  weights 1:5:1000 (``KHADIV_WEIGHTS``).
 
 Freezing: once t >= T_des - t_freeze in an SSP the step location and time are frozen
 (F_fix, T_fix) and held on ``step_update`` until the SSP ends; the QP keeps running and
@@ -46,16 +47,24 @@ STATUS_FALLBACK = 1.0  # bit 0 of stepping_status: the latest solve failed, a fa
 STATUS_FROZEN = 2.0  # bit 1 of stepping_status: step location and time are frozen
 STATUS_RELAXED = 4.0  # bit 2: no point met the b bounds (push beyond them), b bounds dropped
 
+PAPER_WEIGHTS = (500.0, 1.0, 1000.0)  # w_F : w_tau : w_b of the paper's eq. (7) [-]
+KHADIV_WEIGHTS = (1.0, 5.0, 1000.0)  # w_F : w_tau : w_b of [24] as compared in Sec. VI-B [-]
+NOMINAL_SOURCES = ("mpc", "plan")
+
+
+def check_weights(name: str, weights) -> tuple[float, float, float]:
+    """(w_F, w_tau, w_b) as floats; ValueError naming ``name`` unless three positive numbers."""
+    require_length(name, weights, 3)
+    require_positive(name, weights)
+    return tuple(float(w) for w in weights)
+
 
 @dataclass
 class SteppingParams:
-    """Parameters of the stepping controller (eq. (7)); defaults are the paper's proposed set."""
+    """Bounds, timing and solver settings of the stepping controller (eq. (7)). The weights,
+    the nominal source and the on/off switch are the comparison method's (constructor
+    arguments of :class:`SteppingCore`)."""
 
-    enabled: bool = True  # False: fixed footsteps, step_update = (F_ref,1, T_nom)
-    nominal_source: str = "mpc"  # "mpc" (F_ref,1 + dF_1, xi_T - F_nom) or "plan" ([24])
-    weight_step_location: list[float] = field(default_factory=lambda: [500.0, 500.0])  # w_F x,y
-    weight_step_time: float = 1.0  # w_tau (tau is dimensionless)
-    weight_cp_offset: list[float] = field(default_factory=lambda: [1000.0, 1000.0])  # w_b x,y
     step_bound_x: float = 0.2  # m, |F_x - F_ref,1,x| (leg reach; = the MPC's dF_x bound)
     step_bound_outward: float = 0.12  # m, F_y - F_ref,1,y away from the support foot
     step_bound_inward: float = 0.05  # m, F_y - F_ref,1,y towards the support foot
@@ -70,24 +79,9 @@ class SteppingParams:
     solver_tolerance: float = 1e-9  # OSQP eps_abs = eps_rel
     solver_max_iter: int = 1000  # OSQP max_iter (then an exact active-set refinement)
 
-    @classmethod
-    def khadiv_baseline(cls) -> "SteppingParams":
-        """The stepping controller of [24] as compared in the paper: 1:5:1000, plan nominals."""
-        return cls(
-            nominal_source="plan",
-            weight_step_location=[1.0, 1.0],
-            weight_step_time=5.0,
-            weight_cp_offset=[1000.0, 1000.0],
-        )
-
     def validate(self, prefix: str = "stepping") -> None:
         """Raise ValueError naming the field and its allowed range on a bad value."""
-        require_choice(f"{prefix}.nominal_source", self.nominal_source, ["mpc", "plan"])
-        for name in ("weight_step_location", "weight_cp_offset", "cp_offset_bound"):
-            require_length(f"{prefix}.{name}", getattr(self, name), 2)
-        require_positive(f"{prefix}.weight_step_location", self.weight_step_location)
-        require_positive(f"{prefix}.weight_step_time", self.weight_step_time)
-        require_positive(f"{prefix}.weight_cp_offset", self.weight_cp_offset)
+        require_length(f"{prefix}.cp_offset_bound", self.cp_offset_bound, 2)
         for name in ("step_bound_x", "step_bound_outward", "step_bound_inward"):
             require_nonnegative(f"{prefix}.{name}", getattr(self, name), unit="m")
         require_nonnegative(f"{prefix}.min_step_width", self.min_step_width, unit="m")
@@ -123,15 +117,14 @@ class StepSolution:
 class StepAdjustmentQp:
     """Eq. (7) as ONE MathematicalProgram, built once; each solve updates coefficients/bounds."""
 
-    def __init__(self, *, params: SteppingParams, omega: float):
+    def __init__(self, *, params: SteppingParams, omega: float, weights=PAPER_WEIGHTS):
         params.validate()
         require_positive("omega", omega, unit="1/s")
         self.params = params
         self.omega = float(omega)
+        w_f, w_tau, w_b = self.weights = check_weights("stepping weights", weights)
+        self._weights = np.array([w_f, w_f, w_tau, w_b, w_b], dtype=float)
         p = params
-        self._weights = np.array(
-            [*p.weight_step_location, p.weight_step_time, *p.weight_cp_offset], dtype=float
-        )
         self.prog = MathematicalProgram()
         self.z = self.prog.NewContinuousVariables(5, "z")  # [F_x, F_y, tau, b_x, b_y]
         q = np.diag(self._weights)
@@ -325,11 +318,23 @@ class SteppingCore:
     index of the SSP that ended and F0, F_ref,1 of the upcoming one).
     """
 
-    def __init__(self, *, params: SteppingParams, omega: float, nominal_ssp_time: float):
+    def __init__(
+        self,
+        *,
+        params: SteppingParams,
+        omega: float,
+        nominal_ssp_time: float,
+        weights=PAPER_WEIGHTS,
+        nominal_source: str = "mpc",
+        enabled: bool = True,
+    ):
         require_positive("nominal_ssp_time", nominal_ssp_time, unit="s")
-        self.qp = StepAdjustmentQp(params=params, omega=omega)
+        require_choice("stepping nominal_source", nominal_source, NOMINAL_SOURCES)
+        self.qp = StepAdjustmentQp(params=params, omega=omega, weights=weights)
         self.params = params
         self.nominal_ssp_time = float(nominal_ssp_time)
+        self.nominal_source = nominal_source
+        self.enabled = bool(enabled)  # False: fixed footsteps, step_update = (F_ref,1, T_nom)
 
     def initial_state(self) -> np.ndarray:
         x = np.zeros(STATE_SIZE)
@@ -340,7 +345,7 @@ class SteppingCore:
     def nominals(self, *, support_foot, step_reference, step_displacement, cp_end_of_ssp):
         """(F_nom, b_nom) per ``nominal_source`` (Sec. V-A or [24])."""
         fref = np.asarray(step_reference, float)
-        if self.params.nominal_source == "mpc":
+        if self.nominal_source == "mpc":
             f_nom = fref + np.asarray(step_displacement, float)
             return f_nom, np.asarray(cp_end_of_ssp, float) - f_nom
         b_nom = self.qp.khadiv_offset(
@@ -375,8 +380,8 @@ class SteppingCore:
         new[_STEP_NUMBER] = step_number
         same_step = int(prev[_STEP_NUMBER]) == step_number
         frozen = is_ssp and same_step and prev[_FROZEN] > 0.5
-        if not self.params.enabled or not is_ssp:  # fixed footsteps, or a DSP: the nominal
-            f_out = f_nom if self.params.enabled else fref
+        if not self.enabled or not is_ssp:  # fixed footsteps, or a DSP: the nominal
+            f_out = f_nom if self.enabled else fref
             new[_F_DES], new[_T_DES] = f_out, self.nominal_ssp_time
             new[_F_OPT], new[_T_OPT], new[_B_OPT] = f_out, self.nominal_ssp_time, b_nom
             new[_STATUS], new[_FROZEN] = 0.0, 0.0
@@ -424,9 +429,25 @@ class SteppingController(LeafSystem):
     1 = solve failed, fallback used; 2 = frozen; 4 = b bounds dropped; 0 = solved and free).
     """
 
-    def __init__(self, *, params: SteppingParams, omega: float, nominal_ssp_time: float):
+    def __init__(
+        self,
+        *,
+        params: SteppingParams,
+        omega: float,
+        nominal_ssp_time: float,
+        weights=PAPER_WEIGHTS,
+        nominal_source: str = "mpc",
+        enabled: bool = True,
+    ):
         super().__init__()
-        self.core = SteppingCore(params=params, omega=omega, nominal_ssp_time=nominal_ssp_time)
+        self.core = SteppingCore(
+            params=params,
+            omega=omega,
+            nominal_ssp_time=nominal_ssp_time,
+            weights=weights,
+            nominal_source=nominal_source,
+            enabled=enabled,
+        )
         self._state = self.DeclareDiscreteState(self.core.initial_state())
         self._in = {
             name: self.DeclareVectorInputPort(name, size).get_index()

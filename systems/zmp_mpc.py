@@ -12,8 +12,8 @@ acceleration, can jump), so U = [c_ddot_0, j_0 .. j_{N-2}] maps one-to-one onto 
 samples Z = [z_0 .. z_{N-1}] (the samples of the horizon's ZMP bounds):
 Z = Z_s (c, c_dot) + Z_u U with Z_u lower triangular and invertible. The program is written in
 the variables [Z; dF] so that its constraints are exactly those of the CP-MPC (A_p = [I_N,
--S_f] from the same ``MpcHorizon``, dF bounds; ``CpMpc.zmp_constraint``/``step_bounds`` are
-reused) and the jerk is the linear map J = J_z Z + J_s (c, c_dot). Cost:
+-S_f] from the same ``MpcHorizon``, dF bounds: both are the shared ``FootstepMpc``'s) and
+the jerk is the linear map J = J_z Z + J_s (c, c_dot). Cost:
 
     alpha ||J||^2 + gamma ||Z - Z_ref - S_t dF||^2 + w_f ||dF||^2,
 
@@ -37,14 +37,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from systems.capture_point import natural_frequency
-from systems.cp_mpc import (
-    CpMpc,
-    CpMpcPlan,
-    axis_program,
-    declare_plan_state_and_outputs,
-    osqp_solver,
-    solve_axes,
-)
+from systems.footstep_mpc import CpMpcPlan, FootstepMpc, declare_plan_state_and_outputs
 from systems.mpc_horizon import MpcHorizon
 from systems.validation import require_finite, require_in_range, require_positive
 
@@ -64,7 +57,6 @@ class ZmpMpcParams:
     # w_f, footstep-displacement weight [1/m^2]: equal to gamma, the ratio of the CP-MPC's
     # w_step to its far CP weight (100 / 100)
     w_step: float = 1.0
-    enable_footstep_adjustment: bool = True  # False: dF pinned to the plan in force
     eps_abs: float = 1e-5  # OSQP absolute tolerance [-]
     eps_rel: float = 1e-5  # OSQP relative tolerance [-]
     max_iter: int = 10000  # OSQP iteration limit [-]
@@ -93,11 +85,9 @@ def jerk_model(omega: float, ts: float, n: int):
     return a, b, z_s, z_u
 
 
-class ZmpMpc:
+class ZmpMpc(FootstepMpc):
     """Numpy/MathematicalProgram core: ``solve(horizon, com, com_velocity)`` -> ``CpMpcPlan``.
-
-    ``n``, ``m`` and ``params.enable_footstep_adjustment`` are what ``CpMpc.zmp_constraint`` and
-    ``CpMpc.step_bounds`` read: those functions are called on this object, not copied."""
+    The ZMP constraint, dF bounds and solve loop are the CP-MPC's (``FootstepMpc``)."""
 
     def __init__(
         self,
@@ -107,21 +97,29 @@ class ZmpMpc:
         sample_time: float,
         com_height: float,
         max_footsteps: int,
+        footstep_adjustment: bool = True,
     ):
         params.validate()
         require_in_range("horizon_samples", horizon_samples, 2, 1000)
         require_positive("sample_time", sample_time, unit="s")
         self.params = params
         self.omega = natural_frequency(com_height)
-        self.n, self.m, self.ts = int(horizon_samples), int(max_footsteps), float(sample_time)
+        self.n, self.ts = int(horizon_samples), float(sample_time)
         self.a, self.b, self.z_s, self.z_u = jerk_model(self.omega, self.ts, self.n)
         u_of_z = np.linalg.inv(self.z_u)  # U = u_of_z (Z - Z_s s)
         self.j_z = u_of_z[1:]  # J = J_z Z + J_s s
         self.j_s = -(u_of_z @ self.z_s)[1:]
         self._u_of_z = u_of_z
         # no polishing: OSQP prints "polishing not needed" when nothing is active
-        self.solver, self.options = osqp_solver(params, polishing=False)
-        self._axes = [axis_program(self.n, self.m, np.eye(self.n + self.m)) for _ in range(2)]
+        m = int(max_footsteps)
+        self._setup_programs(
+            n=self.n,
+            m=m,
+            hessian=np.eye(self.n + m),
+            params=params,
+            polishing=False,
+            footstep_adjustment=footstep_adjustment,
+        )
 
     def cost(self, hz: MpcHorizon, state, axis: int):
         """(Q, b) of the cost 0.5 z'Qz + b'z for one axis; ``state`` = (c, c_dot)."""
@@ -150,15 +148,14 @@ class ZmpMpc:
                 f"horizon has N = {hz.p_ref.shape[0]}, m = {hz.s_lower.shape[1]}: "
                 f"the ZMP-MPC was built for N = {n}, m = {m}"
             )
-        df_lb, df_ub = CpMpc.step_bounds(self, hz)
+        df_lb, df_ub = self.step_bounds(hz)
         cost_terms = [self.cost(hz, (com[axis], vel[axis]), axis) for axis in range(2)]
-        zmp, df, times, cpu, ok = solve_axes(
-            self,
+        zmp, df, times, cpu, ok = self.solve_axes(
             hz,
             hessians=[q for q, _ in cost_terms],
             costs=[b for _, b in cost_terms],
             df_bounds=(df_lb, df_ub),
-            guess=CpMpc._shifted(self, previous, hz),
+            guess=self._shifted(previous, hz),
             label="ZMP-MPC",
             log=_log,
         )
@@ -211,7 +208,8 @@ class ZmpMpc:
 class ZmpMpcController(LeafSystem):
     """50 Hz ZMP-MPC. Inputs ``com`` (2), ``com_velocity`` (2), ``horizon`` (abstract
     MpcHorizon). Outputs as ``CpMpcController``: ``desired_zmp`` (z_0), ``footstep_displacement``
-    (dF_1), ``cp_end_of_ssp`` (xi_T), ``mpc_status`` (0 solved, 1 fallback), ``plan``."""
+    (dF_1), ``cp_end_of_ssp`` (xi_T), ``mpc_status`` (0 solved, 1 fallback), ``solver_stats``,
+    ``plan``."""
 
     def __init__(
         self,
@@ -221,6 +219,7 @@ class ZmpMpcController(LeafSystem):
         sample_time: float,
         com_height: float,
         max_footsteps: int,
+        footstep_adjustment: bool = True,
     ):
         LeafSystem.__init__(self)
         self.core = ZmpMpc(
@@ -229,8 +228,8 @@ class ZmpMpcController(LeafSystem):
             sample_time=sample_time,
             com_height=com_height,
             max_footsteps=max_footsteps,
+            footstep_adjustment=footstep_adjustment,
         )
-        self.solve_log: list = []  # (t0, wall (2,), status, CPU (2,)) per solve
         self._com_in = self.DeclareVectorInputPort("com", 2)
         self._vel_in = self.DeclareVectorInputPort("com_velocity", 2)
         self._hz_in = self.DeclareAbstractInputPort("horizon", AbstractValue.Make(object()))
@@ -243,8 +242,5 @@ class ZmpMpcController(LeafSystem):
             self._com_in.Eval(context),
             self._vel_in.Eval(context),
             previous=previous if previous.zmp is not None else None,
-        )
-        self.solve_log.append(
-            (plan.t0, plan.solve_time.copy(), plan.status, plan.solve_cpu_time.copy())
         )
         state.get_mutable_abstract_state(self._state).set_value(plan)

@@ -27,8 +27,13 @@ def horizon(pattern, t0):
     return core.horizon(st, t0, GEOM, 75, 0.02), core.evaluate(st, [t0])[1][0]
 
 
-def make_mpc(**kw):
-    return CpMpc(params=CpMpcParams(**kw), com_height=ZC, max_footsteps=GEOM.max_footsteps)
+def make_mpc(footstep_adjustment=True, **kw):
+    return CpMpc(
+        params=CpMpcParams(**kw),
+        com_height=ZC,
+        max_footsteps=GEOM.max_footsteps,
+        footstep_adjustment=footstep_adjustment,
+    )
 
 
 @pytest.mark.parametrize("t0", [1.0, 2.5, 3.3, 5.9, 6.4, 14.5])
@@ -52,7 +57,7 @@ def test_large_cp_error_saturates_zmp_and_moves_next_step(pattern, sign):
     assert sign * plan.df[0, 0] > 0.03
     assert abs(plan.df[0, 1]) < 0.01
     # with footstep adjustment off the same error leaves dF at the plan (0)
-    off = make_mpc(enable_footstep_adjustment=False).solve(hz, xi_ref0 + [sign * 0.15, 0.0])
+    off = make_mpc(footstep_adjustment=False).solve(hz, xi_ref0 + [sign * 0.15, 0.0])
     np.testing.assert_allclose(off.df, 0.0, atol=1e-9)
 
 

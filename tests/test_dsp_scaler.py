@@ -121,7 +121,7 @@ def test_decays_after_the_window_and_disabled_is_nominal():
             gait_phase=gait(False, i * H),
         )
     np.testing.assert_allclose(x[:2], x_end[:2] * math.exp(-params.damping[0] * 50 * H))
-    off = DspScalerCore(params=DspScalerParams(enabled=False), nominal_dsp_time=T_DSP)
+    off = DspScalerCore(params=DspScalerParams(), nominal_dsp_time=T_DSP, enabled=False)
     _, ssp_out, dsp_out = run_cycle(off, error=[0.05, 0.05])
     np.testing.assert_array_equal(dsp_out, T_DSP)
 
@@ -160,5 +160,5 @@ def test_params_validate_names_field():
 
 
 def test_params_load_from_yaml():
-    params = yaml_load_typed(data="{gain: [1.0, 2.0], enabled: false}", schema=DspScalerParams)
-    assert params.gain == [1.0, 2.0] and not params.enabled and params.damping == [20.0, 20.0]
+    params = yaml_load_typed(data="{gain: [1.0, 2.0], max_scale: 0.5}", schema=DspScalerParams)
+    assert params.gain == [1.0, 2.0] and params.max_scale == 0.5 and params.damping == [20.0, 20.0]

@@ -12,6 +12,7 @@ from diagrams.lipm_walking import (
     load_lipm_scenario,
     simulate_lipm,
 )
+from diagrams.methods import NoStepping
 from models import walking_ready_com_height
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
@@ -40,8 +41,7 @@ def test_fig3a_push_survived_with_stepping_and_fails_without(caplog):
     log = proposed.log
     assert log["footstep_displacement"][:, 0].min() < -0.05  # dF_x,1 moves the step back
     assert log["foot_positions"][:, 2].min() < -0.05  # the right foot steps back
-    scenario.stepping.enabled = False
-    scenario.mpc.enable_footstep_adjustment = False
+    scenario.method = NoStepping()
     fixed = simulate_lipm(scenario)
     assert not fixed.survived
 

@@ -10,6 +10,8 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from systems.step_adjustment import (
+    KHADIV_WEIGHTS,
+    PAPER_WEIGHTS,
     STATUS_FALLBACK,
     STATUS_FROZEN,
     STATUS_RELAXED,
@@ -46,8 +48,8 @@ def solve(qp, xi, t, f_nom=FREF, b_nom=None):
 
 def problem_data(qp, xi, t, f_nom, b_nom):
     """Q, z_nom, A, c of eq. (7) written independently of the implementation."""
-    w = np.array([*qp.params.weight_step_location, qp.params.weight_step_time])
-    w = np.append(w, qp.params.weight_cp_offset)
+    w_f, w_tau, w_b = qp.weights
+    w = np.array([w_f, w_f, w_tau, w_b, w_b])
     z_nom = np.array([*f_nom, math.exp(OMEGA * T_NOM), *b_nom])
     c = (np.asarray(xi) - F0) * math.exp(-OMEGA * t)
     a = np.array([[1, 0, -c[0], 1, 0], [0, 1, -c[1], 0, 1]], dtype=float)
@@ -64,10 +66,10 @@ CASES = [  # (CP error from the consistent CP [m], elapsed time [s])
 ]
 
 
-@pytest.mark.parametrize("params", [SteppingParams(), SteppingParams.khadiv_baseline()])
+@pytest.mark.parametrize("weights", [PAPER_WEIGHTS, KHADIV_WEIGHTS])
 @pytest.mark.parametrize("error,t", CASES)
-def test_equality_and_kkt(params, error, t):
-    qp = StepAdjustmentQp(params=params, omega=OMEGA)
+def test_equality_and_kkt(weights, error, t):
+    qp = StepAdjustmentQp(params=SteppingParams(), omega=OMEGA, weights=weights)
     b_nom = qp.khadiv_offset(support_foot=F0, step_reference=FREF, ssp_time_nominal=T_NOM)
     xi = consistent_cp(qp, f_nom=FREF, b_nom=b_nom, t=t) + np.asarray(error)
     sol = solve(qp, xi, t)
@@ -89,11 +91,11 @@ def test_equality_and_kkt(params, error, t):
     assert np.all(mu[at_lo] <= 1e-4 * np.max(q))
 
 
-@pytest.mark.parametrize("params", [SteppingParams(), SteppingParams.khadiv_baseline()])
-def test_matches_closed_form_when_bounds_inactive(params):
+@pytest.mark.parametrize("weights", [PAPER_WEIGHTS, KHADIV_WEIGHTS])
+def test_matches_closed_form_when_bounds_inactive(weights):
     # Lagrangian of min 1/2 (z - z0)' Q (z - z0) s.t. A z = c:
     # z* = z0 - Q^-1 A' (A Q^-1 A')^-1 (A z0 - c)
-    qp = StepAdjustmentQp(params=params, omega=OMEGA)
+    qp = StepAdjustmentQp(params=SteppingParams(), omega=OMEGA, weights=weights)
     b_nom = qp.khadiv_offset(support_foot=F0, step_reference=FREF, ssp_time_nominal=T_NOM)
     t = 0.2
     xi = consistent_cp(qp, f_nom=FREF, b_nom=b_nom, t=t) + np.array([-0.01, 0.004])
@@ -105,10 +107,10 @@ def test_matches_closed_form_when_bounds_inactive(params):
     np.testing.assert_allclose([*sol.step, sol.tau, *sol.cp_offset], z_star, atol=1e-6)
 
 
-@pytest.mark.parametrize("params", [SteppingParams(), SteppingParams.khadiv_baseline()])
-def test_refinement_of_unconverged_osqp_iterate_gives_the_converged_solution(params):
-    exact = StepAdjustmentQp(params=params, omega=OMEGA)
-    rough = StepAdjustmentQp(params=params, omega=OMEGA)
+@pytest.mark.parametrize("weights", [PAPER_WEIGHTS, KHADIV_WEIGHTS])
+def test_refinement_of_unconverged_osqp_iterate_gives_the_converged_solution(weights):
+    exact = StepAdjustmentQp(params=SteppingParams(), omega=OMEGA, weights=weights)
+    rough = StepAdjustmentQp(params=SteppingParams(), omega=OMEGA, weights=weights)
     rough.options.SetOption(rough.solver.solver_id(), "max_iter", 3)
     b_nom = exact.khadiv_offset(support_foot=F0, step_reference=FREF, ssp_time_nominal=T_NOM)
     for error, t in [*CASES, ((-0.5, 0.0), 0.2)]:  # the last one drops the b bounds
@@ -140,9 +142,9 @@ def test_nominal_step_without_disturbance_mpc_nominals():
     assert x[8] == 0.0
 
 
-@pytest.mark.parametrize("params", [SteppingParams(), SteppingParams.khadiv_baseline()])
-def test_backward_push_steps_back_and_or_shortens(params):
-    qp = StepAdjustmentQp(params=params, omega=OMEGA)
+@pytest.mark.parametrize("weights", [PAPER_WEIGHTS, KHADIV_WEIGHTS])
+def test_backward_push_steps_back_and_or_shortens(weights):
+    qp = StepAdjustmentQp(params=SteppingParams(), omega=OMEGA, weights=weights)
     b_nom = qp.khadiv_offset(support_foot=F0, step_reference=FREF, ssp_time_nominal=T_NOM)
     t = 0.2
     xi0 = consistent_cp(qp, f_nom=FREF, b_nom=b_nom, t=t)
@@ -154,8 +156,8 @@ def test_backward_push_steps_back_and_or_shortens(params):
 def test_proposed_weights_move_time_more_and_step_less_than_baseline():
     # Sec. V-A: 500:1:1000 "mainly optimizes the stepping time"; [24]'s 1:5:1000 moves F.
     results = {}
-    for name, params in (("ours", SteppingParams()), ("k24", SteppingParams.khadiv_baseline())):
-        qp = StepAdjustmentQp(params=params, omega=OMEGA)
+    for name, weights in (("ours", PAPER_WEIGHTS), ("k24", KHADIV_WEIGHTS)):
+        qp = StepAdjustmentQp(params=SteppingParams(), omega=OMEGA, weights=weights)
         b_nom = qp.khadiv_offset(support_foot=F0, step_reference=FREF, ssp_time_nominal=T_NOM)
         xi = consistent_cp(qp, f_nom=FREF, b_nom=b_nom, t=0.2) - np.array([0.02, 0.0])
         results[name] = solve(qp, xi, 0.2)
@@ -232,7 +234,7 @@ def test_dsp_gives_nominal_of_upcoming_step_and_releases_the_freeze():
 
 
 def test_disabled_gives_plan_step_and_nominal_time():
-    core = SteppingCore(params=SteppingParams(enabled=False), omega=OMEGA, nominal_ssp_time=T_NOM)
+    core = SteppingCore(params=SteppingParams(), omega=OMEGA, nominal_ssp_time=T_NOM, enabled=False)
     gait = [1.0, 1.0, 0.3, 0.55, *F0, *FREF]
     x = core.update(
         core.initial_state(),
@@ -317,10 +319,14 @@ def test_frozen_outputs_do_not_change_inside_window():
 def test_params_validate_names_field():
     with pytest.raises(ValueError, match="stepping.ssp_time_min"):
         SteppingParams(ssp_time_min=-0.1).validate()
-    with pytest.raises(ValueError, match="stepping.nominal_source"):
-        SteppingParams(nominal_source="magic").validate()
-    with pytest.raises(ValueError, match="stepping.weight_cp_offset"):
-        SteppingParams(weight_cp_offset=[1.0]).validate()
+    with pytest.raises(ValueError, match="stepping.cp_offset_bound"):
+        SteppingParams(cp_offset_bound=[1.0]).validate()
+    with pytest.raises(ValueError, match="nominal_source"):
+        SteppingCore(
+            params=SteppingParams(), omega=OMEGA, nominal_ssp_time=T_NOM, nominal_source="magic"
+        )
+    with pytest.raises(ValueError, match="stepping weights"):
+        StepAdjustmentQp(params=SteppingParams(), omega=OMEGA, weights=(1.0, 0.0, 1.0))
     core = SteppingCore(params=SteppingParams(), omega=OMEGA, nominal_ssp_time=T_NOM)
     with pytest.raises(ValueError, match="capture_point"):
         core.update(
@@ -334,8 +340,7 @@ def test_params_validate_names_field():
 
 def test_params_load_from_yaml():
     params = yaml_load_typed(
-        data="{nominal_source: plan, weight_step_location: [1.0, 2.0], step_bound_x: 0.1}",
-        schema=SteppingParams,
+        data="{step_bound_x: 0.1, cp_offset_bound: [0.1, 0.2]}", schema=SteppingParams
     )
-    assert params.nominal_source == "plan" and params.weight_step_location == [1.0, 2.0]
-    assert params.step_bound_x == 0.1 and params.weight_cp_offset == [1000.0, 1000.0]
+    assert params.step_bound_x == 0.1 and params.cp_offset_bound == [0.1, 0.2]
+    assert params.freeze_time == 0.1

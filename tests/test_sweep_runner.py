@@ -9,13 +9,11 @@ import pytest
 
 from diagrams import sweep_runner
 from diagrams.disturbance_polygon import SweepCase, polygon_area
-from diagrams.sweep_backends import (
-    KHADIV_STEPPING_WEIGHTS,
-    LipmBackend,
-    SyntheticBackend,
-    apply_method,
-)
+from diagrams.methods import METHODS as METHOD_CLASSES
+from diagrams.methods import apply_method
+from diagrams.sweep_backends import LipmBackend, SyntheticBackend
 from diagrams.sweep_runner import SweepSpec, read_results, run_sweep
+from systems.step_adjustment import KHADIV_WEIGHTS
 
 CASES = (SweepCase(name="p70", fraction_left=0.7), SweepCase(name="p30", fraction_left=0.3))
 SPEC = SweepSpec(
@@ -193,24 +191,19 @@ def test_dask_local_cluster_runs_a_tiny_sweep_and_shuts_down(tmp_path):
         assert cluster.status.name == "running"  # the sweep closed its client, not the cluster
 
 
-def test_method_mapping_sets_switches_and_names_missing_methods():
+def test_apply_method_sets_the_method_and_keeps_the_shared_parameters():
     from diagrams.lipm_walking import LipmScenario
 
     base = LipmScenario()
     m2 = apply_method(base, "cpmpc_khadiv")
-    assert m2.mpc.enable_footstep_adjustment is False
-    assert m2.stepping.nominal_source == "plan"
-    w_f, w_tau, w_b = KHADIV_STEPPING_WEIGHTS
-    assert m2.stepping.weight_step_location == [w_f, w_f]
-    assert m2.stepping.weight_step_time == w_tau and m2.stepping.weight_cp_offset == [w_b, w_b]
-    assert base.stepping.weight_step_time != w_tau  # the base scenario is untouched
-    assert apply_method(base, "no_stepping").stepping.enabled is False
-    assert apply_method(base, "proposed_dsp").dsp_scaler.enabled is True
-    for method in ("cp_feedback_khadiv", "zmp_mpc_stepping"):
-        assert apply_method(base, method).method == method
-        with pytest.raises(NotImplementedError, match=method):  # no `method` field to select
-            apply_method(object(), method)  # the block with (the whole-body scenario has none)
-    with pytest.raises(ValueError, match="method"):
+    assert type(m2.method) is METHOD_CLASSES["cpmpc_khadiv"] and not m2.method.footstep_adjustment
+    assert m2.method.stepping_nominal == "plan"
+    assert tuple(m2.method.stepping_weights) == KHADIV_WEIGHTS
+    assert type(base.method) is METHOD_CLASSES["proposed"]  # the base scenario is untouched
+    assert m2.stepping == base.stepping and m2.mpc == base.mpc
+    assert apply_method(base, "no_stepping").method.stepping is False
+    assert apply_method(base, "proposed_dsp").method.dsp_scaler is True
+    with pytest.raises(ValueError, match="method = 'nonsense': must be one of proposed"):
         apply_method(base, "nonsense")
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import models
-from diagrams.sweep_backends import apply_method
+from diagrams.methods import NoStepping, ProposedDsp, apply_method
 from diagrams.walking import build_walking_simulation, simulate_walking
 from diagrams.walking_report import _phase_intervals, measured_feet, summarise
 from diagrams.walking_scenario import WalkingScenario, load_walking_scenario
@@ -41,9 +41,7 @@ def push_scenario(*, late: bool = False, stepping: bool = True) -> WalkingScenar
     s = load_walking_scenario(f"examples/scenarios/{name}.yaml")
     s.visualization.enabled = False
     if not stepping:  # the floor of the comparison: fixed footsteps, MPC ZMP only
-        s.stepping.enabled = False
-        s.mpc.enable_footstep_adjustment = False
-        s.dsp_scaler.enabled = False
+        s.method = NoStepping()
     return s
 
 
@@ -71,7 +69,7 @@ def late_push():
 @pytest.fixture(scope="module")
 def early_push_with_scaler():
     s = push_scenario()
-    s.dsp_scaler.enabled = True  # Fig. 3(a) is without it; here the same push with it
+    s.method = ProposedDsp()  # Fig. 3(a) is without the scaler; here the same push with it
     return run(s)
 
 
@@ -227,7 +225,7 @@ def test_example_scenarios_load_and_resolve_the_paper_push():
     k2 = load_walking_scenario("examples/scenarios/walk_in_place_cp_feedback_k2.yaml")
     walk = load_walking_scenario("examples/scenarios/walk_in_place.yaml")
     k2 = apply_method(k2, "cp_feedback_khadiv")
-    assert k2.method == "cp_feedback_khadiv"
+    assert k2.method.name == "cp_feedback_khadiv"
     assert (k2.cp_feedback.gain_x, k2.cp_feedback.gain_y) == (2.0, 2.0)
     assert apply_method(walk, "cp_feedback_khadiv").cp_feedback.gain_x == 1.4  # published
     k2.cp_feedback, k2.name = walk.cp_feedback, walk.name

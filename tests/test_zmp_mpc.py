@@ -31,9 +31,14 @@ def setup(pattern, t0):
     return hz, com, core.omega * (xi - com)
 
 
-def make(**kw):
+def make(footstep_adjustment=True, **kw):
     return ZmpMpc(
-        params=ZmpMpcParams(**kw), horizon_samples=N, sample_time=TS, com_height=ZC, max_footsteps=3
+        params=ZmpMpcParams(**kw),
+        horizon_samples=N,
+        sample_time=TS,
+        com_height=ZC,
+        max_footsteps=3,
+        footstep_adjustment=footstep_adjustment,
     )
 
 
@@ -132,7 +137,7 @@ def test_large_velocity_error_saturates_zmp_and_moves_next_step(pattern, sign):
     assert sign * plan.df[0, 0] > 0.03
     assert abs(plan.df[0, 1]) < 0.01
     assert sign * (plan.xi_T[0] - hz.xi_ref[0, 0]) > 0.1  # predicted CP at the SSP end
-    off = make(enable_footstep_adjustment=False).solve(hz, com, vel + [sign * 1.0, 0.0])
+    off = make(footstep_adjustment=False).solve(hz, com, vel + [sign * 1.0, 0.0])
     np.testing.assert_allclose(off.df, 0.0, atol=1e-9)
 
 
@@ -166,7 +171,8 @@ def test_leaf_system_outputs(pattern):
     assert ctrl.GetOutputPort("footstep_displacement").Eval(ctx)[0] < -0.03
     assert ctrl.GetOutputPort("mpc_status").Eval(ctx)[0] == 0.0
     assert ctrl.GetOutputPort("cp_end_of_ssp").Eval(ctx)[0] < hz.xi_ref[0, 0] - 0.1
-    assert len(ctrl.solve_log) == 1
+    stats = ctrl.GetOutputPort("solver_stats").Eval(ctx)  # one solve, at t = 0
+    assert stats.shape == (4,) and np.all(stats > 0.0)
 
 
 def test_bad_weight_is_refused():

@@ -6,6 +6,7 @@
 # Units: SI (m, s, N, rad) unless a field name says otherwise (deg). Every block's parameters
 # default to the values in its module (systems/*.py); see diagrams/walking_scenario.py.
 name: push_recovery_tilt_compensation
+method: !Proposed {}             # proposed method (eq. (7), 500:1:1000), DSP scaler off
 simulation:
   time_step: 0.0005            # [s] plant step: joint PD and the control chain at 2 kHz
   contact_approximation: sap
@@ -16,10 +17,6 @@ gait:
   t_dsp: 0.3                   # [s]
   t_init: 2.12                 # [s] initial DSP (puts SSP 5 at 70 % left at 5.9 s)
   foot_y: 0.1225               # [m] feet at y = +-0.1225
-stepping:
-  enabled: true                # eq. (7), weights 500:1:1000
-dsp_scaler:
-  enabled: false               # eq. (8) off: the paper's Fig. 3(a) is without the DSP scaler
 mpc:
   w_step: 0.01                 # dF weight w_f (published ICRA value; see walking_scenario.py)
 zmp_controller:

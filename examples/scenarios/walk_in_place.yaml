@@ -2,6 +2,7 @@
 # Units: SI (m, s, N, rad) unless a field name says otherwise (deg). Every block's parameters
 # default to the values in its module (systems/*.py); see diagrams/walking_scenario.py.
 name: walk_in_place
+method: !ProposedDsp {}          # proposed method (eq. (7), 500:1:1000) with the DSP scaler (eq. (8))
 simulation:
   time_step: 0.0005            # [s] plant step: joint PD and the control chain at 2 kHz
   contact_approximation: sap
@@ -12,10 +13,6 @@ gait:
   t_dsp: 0.3                   # [s]
   t_init: 2.12                 # [s] initial DSP (puts SSP 5 at 70 % left at 5.9 s)
   foot_y: 0.1225               # [m] feet at y = +-0.1225
-stepping:
-  enabled: true                # eq. (7), weights 500:1:1000
-dsp_scaler:
-  enabled: true                # eq. (8)
 mpc:
   w_step: 0.01                 # dF weight w_f (published ICRA value; see walking_scenario.py)
 zmp_controller:

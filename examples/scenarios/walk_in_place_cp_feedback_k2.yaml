@@ -6,7 +6,7 @@
 #       --method cp_feedback_khadiv
 # Units: SI (m, s, N, rad) unless a field name says otherwise (deg).
 name: walk_in_place_k2           # outputs walk_in_place_k2_<method>.html, .png, .npz
-method: cp_feedback_khadiv        # the balance-controller block of method 3
+method: !CpFeedbackKhadiv {}     # method 3: CP feedback [15] + stepping [24]
 cp_feedback:
   gain_x: 2.0                  # [-] K_x (published 1.4)
   gain_y: 2.0                  # [-] K_y (published 1.3)
@@ -20,10 +20,6 @@ gait:
   t_dsp: 0.3                   # [s]
   t_init: 2.12                 # [s] initial DSP (puts SSP 5 at 70 % left at 5.9 s)
   foot_y: 0.1225               # [m] feet at y = +-0.1225
-stepping:
-  enabled: true                # eq. (7), weights 500:1:1000
-dsp_scaler:
-  enabled: true                # eq. (8)
 mpc:
   w_step: 0.01                 # dF weight w_f (published ICRA value; see walking_scenario.py)
 zmp_controller:

@@ -1,0 +1,192 @@
+"""What the balance MPCs with footstep variables share: the CP-MPC of eq. (4)-(6)
+(``systems/cp_mpc.py``) and the ZMP-tracking MPC of [20, 21] (``systems/zmp_mpc.py``).
+
+Both optimise, per axis, z = [P (N ZMP inputs); dF (m footstep displacements)] under the ZMP
+constraint of eq. (6), b_p_lo <= A_p [P; dF] <= b_p_hi with A_p = [I_N, -S_f] (S_f kept per
+bound side and axis: in a DSP the lower and upper bounds can come from different feet), and
+the dF box of the leg's reach (dF pinned to the plan when footstep adjustment is off). They
+differ only in their cost. :class:`FootstepMpc` is the shared numpy base (programs built once
+and updated per solve, OSQP warm-started from the previous plan shifted by one sample);
+:func:`declare_plan_state_and_outputs` gives both LeafSystems the same sampled plan state and
+output ports.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from systems.mpc_horizon import MpcHorizon
+
+SOLVER_STATS_SIZE = 4  # solver_stats port: wall time x, y [s], thread CPU time x, y [s]
+
+
+def osqp_solver(params, *, polishing: bool):
+    """(OsqpSolver, SolverOptions) with ``params``' eps_abs, eps_rel and max_iter, warm
+    starting on (OSQP 1.x option names)."""
+    solver, options = OsqpSolver(), SolverOptions()
+    sid = solver.solver_id()
+    for name, value in (
+        ("eps_abs", params.eps_abs),
+        ("eps_rel", params.eps_rel),
+        ("max_iter", int(params.max_iter)),
+        ("polishing", int(polishing)),
+        ("warm_starting", 1),
+        ("verbose", 0),
+    ):
+        options.SetOption(sid, name, value)
+    return solver, options
+
+
+def axis_program(n: int, m: int, hessian):
+    """One axis' QP over z = [ZMP inputs (n); footstep displacements (m)], built once:
+    (prog, z, quadratic cost, ZMP constraint (2n rows, bounds set per solve), dF box)."""
+    prog = MathematicalProgram()
+    z = prog.NewContinuousVariables(n + m, "z")
+    cost = prog.AddQuadraticCost(hessian, np.zeros(n + m), z, is_convex=True)
+    a_p = np.vstack([np.hstack([np.eye(n), np.zeros((n, m))])] * 2)
+    zmp = prog.AddLinearConstraint(a_p, -np.ones(2 * n), np.ones(2 * n), z)
+    step = prog.AddBoundingBoxConstraint(np.zeros(m), np.zeros(m), z[n:])
+    return prog, z, cost, zmp, step
+
+
+@dataclass
+class CpMpcPlan:
+    """One MPC solution (both axes). zmp (N, 2) = P [m]; df (m, 2) = dF [m]; xi (N+1, 2)
+    predicted CP from xi_0 [m]; xi_T the predicted CP at the end of the current SSP [m];
+    status 0 solved, 1 fallback."""
+
+    t0: float = 0.0  # [s] time of the solve
+    zmp: np.ndarray | None = None
+    df: np.ndarray | None = None
+    xi: np.ndarray | None = None
+    xi_T: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    status: float = 0.0
+    first_landing: int = -1
+    solve_time: np.ndarray = field(default_factory=lambda: np.zeros(2))  # wall [s] per axis
+    solve_cpu_time: np.ndarray = field(default_factory=lambda: np.zeros(2))  # thread CPU [s]
+
+
+class FootstepMpc:
+    """Base of the balance MPCs: N = ``n`` ZMP samples, m = ``m`` footstep displacements, one
+    program per axis (``_axes``) and an OSQP ``solver`` with ``options``, set up by the
+    subclass with :meth:`_setup_programs`. ``footstep_adjustment`` False pins dF to the plan
+    (the "previous CP-MPC" of [11] and "no stepping")."""
+
+    def _setup_programs(self, *, n, m, hessian, params, polishing, footstep_adjustment):
+        self.n, self.m = int(n), int(m)
+        self.footstep_adjustment = bool(footstep_adjustment)
+        self.solver, self.options = osqp_solver(params, polishing=polishing)
+        self._axes = [axis_program(self.n, self.m, hessian) for _ in range(2)]
+
+    def zmp_constraint(self, hz: MpcHorizon, axis: int):
+        """(A, lb, ub) of the ZMP bounds: rows [I_N, -S_f,lower] >= b_p,lo and
+        [I_N, -S_f,upper] <= b_p,hi (A_p = [I_N, -S_f] of eq. (6), one S_f per bound side)."""
+        n, eye, inf = self.n, np.eye(self.n), np.full(self.n, np.inf)
+        a = np.vstack(
+            [np.hstack([eye, -hz.s_lower[:, :, axis]]), np.hstack([eye, -hz.s_upper[:, :, axis]])]
+        )
+        lo = np.concatenate([hz.zmp_lb[:, axis], -inf])
+        hi = np.concatenate([inf, hz.zmp_ub[:, axis]])
+        assert a.shape == (2 * n, n + self.m)
+        return a, lo, hi
+
+    def step_bounds(self, hz: MpcHorizon) -> tuple[np.ndarray, np.ndarray]:
+        """dF bounds (m, 2); with footstep adjustment off, dF is pinned to the plan in force."""
+        if self.footstep_adjustment:
+            return hz.df_lb, hz.df_ub
+        return hz.df_planned, hz.df_planned
+
+    def _shifted(self, previous: CpMpcPlan | None, hz: MpcHorizon):
+        """Previous plan moved on by one sample (and by one footstep if a foot has landed)."""
+        if previous is None or previous.zmp is None:
+            return None
+        zmp = np.vstack([previous.zmp[1:], previous.zmp[-1:]])
+        shift = max(0, hz.first_landing - previous.first_landing)
+        df = np.vstack([previous.df[shift:], np.zeros((min(shift, self.m), 2))])
+        return zmp, df
+
+    def solve_axes(self, hz: MpcHorizon, *, hessians, costs, df_bounds, guess, label, log):
+        """Per axis, update the cost, the ZMP constraint and the dF bounds of the program
+        built once, then solve it with OSQP warm-started from ``guess`` (the previous plan
+        shifted). If either axis fails, both fall back to ``guess`` (or the clipped reference
+        when there is none) and a warning is logged. Returns (zmp (N, 2), dF (m, 2), wall
+        times (2,), CPU times (2,), ok)."""
+        n, m = self.n, self.m
+        df_lb, df_ub = df_bounds
+        zmp, df = np.zeros((n, 2)), np.zeros((m, 2))
+        times, cpu, ok = np.zeros(2), np.zeros(2), True
+        for axis, (prog, z, cost, zcon, scon) in enumerate(self._axes):
+            cost.evaluator().UpdateCoefficients(hessians[axis], costs[axis])
+            zcon.evaluator().UpdateCoefficients(*self.zmp_constraint(hz, axis))
+            scon.evaluator().set_bounds(df_lb[:, axis], df_ub[:, axis])
+            x0 = None if guess is None else np.concatenate([guess[0][:, axis], guess[1][:, axis]])
+            t_start, c_start = time.perf_counter(), time.thread_time()
+            result = self.solver.Solve(prog, x0, self.options)
+            times[axis] = time.perf_counter() - t_start
+            cpu[axis] = time.thread_time() - c_start
+            if result.is_success():
+                sol = result.GetSolution(z)
+                zmp[:, axis], df[:, axis] = sol[:n], sol[n:]
+            else:
+                ok = False
+                log.warning(
+                    "%s axis %d at t = %.3f s: OSQP %s; keeping the previous plan, "
+                    "shifted by one sample",
+                    label,
+                    axis,
+                    hz.t0,
+                    result.get_solution_result(),
+                )
+        if not ok:
+            if guess is None:
+                zmp, df = np.clip(hz.p_ref, hz.zmp_lb, hz.zmp_ub), np.clip(0.0 * df, df_lb, df_ub)
+            else:
+                zmp, df = guess
+        return zmp, df, times, cpu, ok
+
+
+def declare_plan_state_and_outputs(system: LeafSystem, *, sample_time: float):
+    """Declares on ``system`` the sampled plan (abstract state holding a ``CpMpcPlan``, updated
+    by ``system._update`` every ``sample_time``) and the outputs every balance MPC shares:
+    ``desired_zmp`` (2: P_0 [m]), ``footstep_displacement`` (2: dF_1 [m]), ``cp_end_of_ssp``
+    (2: xi_T [m]), ``mpc_status`` (1: 0 solved, 1 fallback), ``solver_stats`` (4: wall time of
+    the latest solve per axis x, y [s], its thread CPU time x, y [s]) and ``plan``
+    (abstract CpMpcPlan). Returns the state index."""
+    state = system.DeclareAbstractState(AbstractValue.Make(CpMpcPlan()))
+    system.DeclarePeriodicUnrestrictedUpdateEvent(sample_time, 0.0, system._update)
+    deps = {system.all_state_ticket()}
+
+    def plan_of(context) -> CpMpcPlan:
+        return context.get_abstract_state(state).get_value()
+
+    def vector_calc(fn):
+        def calc(context, output):
+            output.SetFromVector(np.asarray(fn(plan_of(context)), dtype=float))
+
+        return calc
+
+    for name, size, fn in [
+        ("desired_zmp", 2, lambda p: p.zmp[0] if p.zmp is not None else np.zeros(2)),
+        ("footstep_displacement", 2, lambda p: p.df[0] if p.df is not None else np.zeros(2)),
+        ("cp_end_of_ssp", 2, lambda p: p.xi_T),
+        ("mpc_status", 1, lambda p: [p.status]),
+        (
+            "solver_stats",
+            SOLVER_STATS_SIZE,
+            lambda p: np.concatenate([p.solve_time, p.solve_cpu_time]),
+        ),
+    ]:
+        system.DeclareVectorOutputPort(
+            name, BasicVector(size), vector_calc(fn), prerequisites_of_calc=deps
+        )
+    system.DeclareAbstractOutputPort(
+        "plan",
+        lambda: AbstractValue.Make(CpMpcPlan()),
+        lambda context, output: output.set_value(plan_of(context)),
+        prerequisites_of_calc=deps,
+    )
+    return state
