@@ -21,9 +21,9 @@ def main(argv=None) -> float:
     args = parser.parse_args(argv)
 
     scenario = Scenario(name="bench_standing")
-    scenario.simulation.duration = args.duration
-    scenario.simulation.contact_approximation = args.contact
-    scenario.visualization.enabled = False
+    scenario.duration = args.duration
+    scenario.plant_config.discrete_contact_approximation = args.contact
+    scenario.recording.enabled = False
     sim = build_standing_simulation(scenario=scenario)
     start, start_cpu = time.perf_counter(), time.process_time()
     outcome, _ = simulate_standing(sim)
@@ -31,8 +31,9 @@ def main(argv=None) -> float:
     cpu = time.process_time() - start_cpu
     rate = outcome.end_time / wall
     print(
-        f"standing, {scenario.simulation.time_step * 1e3:g} ms step "
-        f"({scenario.simulation.contact_approximation}): {outcome.end_time:.1f} s simulated in "
+        f"standing, {scenario.plant_config.time_step * 1e3:g} ms step "
+        f"({scenario.plant_config.discrete_contact_approximation}): "
+        f"{outcome.end_time:.1f} s simulated in "
         f"{wall:.2f} s wall = {rate:.2f} simulated s per wall s "
         f"({outcome.end_time / cpu:.2f} per CPU s of this process; {outcome})"
     )

@@ -71,8 +71,8 @@ def bare_plant(seconds: float) -> float:
 
 def plant_alone(seconds: float) -> float:
     scenario = Scenario(name="bench_plant")
-    scenario.simulation.duration = seconds
-    scenario.visualization.enabled = False
+    scenario.duration = seconds
+    scenario.recording.enabled = False
     sim = build_standing_simulation(scenario=scenario)
     start = time.perf_counter()
     outcome, _ = simulate_standing(sim)
@@ -82,7 +82,7 @@ def plant_alone(seconds: float) -> float:
 def closed_loop(steps: int, profile: bool):
     scenario = WalkingScenario(name="bench_walking")
     scenario.gait.n_steps = steps
-    scenario.visualization.enabled = False
+    scenario.recording.enabled = False
     sim = build_walking_simulation(scenario=scenario)
     profiler = cProfile.Profile() if profile else None
     start = time.perf_counter()

@@ -1,12 +1,15 @@
 """The Scenario: one dataclass tree, loaded from YAML, that configures a simulation run.
 
 Every field has a default and a unit comment; each block's parameters are its own dataclass
-(``JointPdParams``, ``Push``, ``FallDetectorParams``, ``VisualizationParams``), composed here.
+(``JointPdParams``, ``Push``, ``FallDetectorParams``, ``RecordingParams``), composed here, and
+the plant, the simulator and the visualiser are configured by Drake's own configuration types
+(``MultibodyPlantConfig``, ``SimulatorConfig``, ``VisualizationConfig``), as in Drake's
+hardware_sim.
 :func:`load_scenario` parses YAML with ``pydrake.common.yaml.yaml_load_typed`` and then
 validates the whole tree: an unknown field, a negative duration, a NaN force or a gain of the
 wrong sign raises ValueError naming the field (e.g. ``scenario.pushes[0].magnitude``).
 
-Later issues add sub-configs (gait, mpc, stepping, ...) as further fields with defaults; the
+Derived scenarios (``WalkingScenario``) add sub-configs as further fields with defaults; the
 unknown-field check and ``validate()`` pick them up without changes here.
 """
 
@@ -17,12 +20,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import SimulatorConfig
+from pydrake.visualization import VisualizationConfig
 
 from systems.fall_detector import FallDetectorParams
 from systems.joint_pd import JointPdParams
-from systems.meshcat_recording import VisualizationParams
+from systems.meshcat_recording import RecordingParams
 from systems.push import Push
 from systems.validation import (
     require_choice,
@@ -32,25 +39,24 @@ from systems.validation import (
     require_positive,
 )
 
-CONTACT_APPROXIMATIONS = ("sap", "lagged")
+CONTACT_APPROXIMATIONS = ("sap", "lagged")  # TAMSI ignores the PD gains of the actuators
 
 
-@dataclass
-class SimulationParams:
-    """Plant and simulator settings."""
+def default_plant_config() -> MultibodyPlantConfig:
+    """Drake's MultibodyPlantConfig with the project's 0.5 ms SAP step (the 2 kHz joint PD);
+    every other field at Drake's default."""
+    return MultibodyPlantConfig(time_step=5e-4, discrete_contact_approximation="sap")
 
-    time_step: float = 5e-4  # [s] MultibodyPlant discrete step (2 kHz PD)
-    contact_approximation: str = "sap"  # "sap" | "lagged" (TAMSI ignores PD gains)
-    duration: float = 3.0  # [s] simulated time
-    realtime_rate: float = 0.0  # [-] target realtime rate; 0 = as fast as possible
 
-    def validate(self, prefix: str = "simulation") -> None:
-        require_positive(f"{prefix}.time_step", self.time_step, unit="s")
-        require_choice(
-            f"{prefix}.contact_approximation", self.contact_approximation, CONTACT_APPROXIMATIONS
-        )
-        require_positive(f"{prefix}.duration", self.duration, unit="s")
-        require_nonnegative(f"{prefix}.realtime_rate", self.realtime_rate)
+def default_visualization() -> VisualizationConfig:
+    """Drake's VisualizationConfig for the HTML recording: illustration geometry at 32 frames
+    per second; no proximity geometry, inertia or contact-force layers."""
+    return VisualizationConfig(
+        publish_period=1.0 / 32.0,
+        publish_proximity=False,
+        publish_inertia=False,
+        publish_contacts=False,
+    )
 
 
 @dataclass
@@ -102,39 +108,64 @@ class Scenario:
     """Everything a run needs. Sub-configs are the blocks' own parameter dataclasses."""
 
     name: str = "stand_and_push"  # names the outputs: <output_dir>/<name>.html, .png
-    simulation: SimulationParams = field(default_factory=SimulationParams)
+    # Drake's plant settings: time_step [s] (0.5 ms: the 2 kHz joint PD),
+    # discrete_contact_approximation ("sap" or "lagged"), ...
+    plant_config: MultibodyPlantConfig = field(default_factory=default_plant_config)
+    # Drake's simulator settings: target_realtime_rate [-] (0 = as fast as possible), ...
+    simulator_config: SimulatorConfig = field(default_factory=SimulatorConfig)
+    duration: float = 3.0  # [s] simulated time
     ground: GroundParams = field(default_factory=GroundParams)
     initial_pose: InitialPose = field(default_factory=InitialPose)
     joint_pd: JointPdParams = field(default_factory=JointPdParams)
     pushes: list[Push] = field(default_factory=list)  # pushes on the pelvis
     fall_detection: FallDetectorParams = field(default_factory=FallDetectorParams)
-    visualization: VisualizationParams = field(default_factory=VisualizationParams)
+    # Drake's visualiser settings for the recording: publish_period [s] (the frame period of
+    # the HTML and of the markers), which geometry layers are drawn, ...
+    visualization: VisualizationConfig = field(default_factory=default_visualization)
+    recording: RecordingParams = field(default_factory=RecordingParams)  # HTML, markers
     output_dir: str = "out"  # [path] relative to the working directory
 
     def validate(self, prefix: str = "scenario", joint_names=None) -> None:
         """Validate the whole tree; ``joint_names`` (actuated joints) enables name checks."""
         if not self.name or not all(c.isalnum() or c in "_-." for c in self.name):
             raise ValueError(f"{prefix}.name = {self.name!r}: must be a non-empty file stem")
-        self.simulation.validate(f"{prefix}.simulation")
+        require_positive(f"{prefix}.plant_config.time_step", self.plant_config.time_step, unit="s")
+        require_choice(
+            f"{prefix}.plant_config.discrete_contact_approximation",
+            self.plant_config.discrete_contact_approximation,
+            CONTACT_APPROXIMATIONS,
+        )
+        require_nonnegative(
+            f"{prefix}.simulator_config.target_realtime_rate",
+            self.simulator_config.target_realtime_rate,
+        )
+        require_positive(f"{prefix}.duration", self.duration, unit="s")
+        require_positive(
+            f"{prefix}.visualization.publish_period", self.visualization.publish_period, unit="s"
+        )
         self.ground.validate(f"{prefix}.ground")
         self.initial_pose.validate(f"{prefix}.initial_pose", joint_names=joint_names)
         self.joint_pd.validate(f"{prefix}.joint_pd", joint_names=joint_names)
         for i, push in enumerate(self.pushes):
             push.validate(f"{prefix}.pushes[{i}]")
         self.fall_detection.validate(f"{prefix}.fall_detection")
-        self.visualization.validate(f"{prefix}.visualization")
-        # Any sub-config added later with a validate(prefix) method is checked too.
-        known = {"name", "simulation", "ground", "initial_pose", "joint_pd", "pushes"}
-        known |= {"fall_detection", "visualization", "output_dir"}
+        self.recording.validate(f"{prefix}.recording")
+        # Any sub-config of a derived scenario with a validate(prefix) method is checked too.
+        known = {f.name for f in dataclasses.fields(Scenario)}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if f.name not in known and hasattr(value, "validate"):
                 value.validate(f"{prefix}.{f.name}")
 
+    def __eq__(self, other) -> bool:
+        """Field-by-field equality, Drake's configuration structs (which compare by identity)
+        and the types of typed variants included."""
+        return type(self) is type(other) and comparable(self) == comparable(other)
+
     def html_path(self) -> Path:
         """Where the recording goes."""
-        if self.visualization.html_path:
-            return Path(self.visualization.html_path)
+        if self.recording.html_path:
+            return Path(self.recording.html_path)
         return Path(self.output_dir) / f"{self.name}.html"
 
     def png_path(self) -> Path:
@@ -149,6 +180,33 @@ def _unwrap_optional(tp):
         if len(args) == 1:
             return args[0]
     return tp
+
+
+def comparable(value):
+    """A nested tuple that is equal for equal scenario trees: dataclasses by type name and
+    fields, pydrake configuration structs by their fields, lists and dicts by their items."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return (type(value).__name__,) + tuple(
+            (f.name, comparable(getattr(value, f.name))) for f in dataclasses.fields(value)
+        )
+    if _is_drake_config(type(value)):
+        return (type(value).__name__,) + tuple(
+            (f.name, comparable(getattr(value, f.name))) for f in type(value).__fields__
+        )
+    if isinstance(value, np.ndarray):
+        return ("ndarray", value.shape, tuple(value.ravel().tolist()))
+    if isinstance(value, list | tuple):
+        return tuple(comparable(v) for v in value)
+    if isinstance(value, Mapping):
+        return tuple(sorted((k, comparable(v)) for k, v in value.items()))
+    if type(value).__module__.startswith("pydrake"):  # e.g. Rgba
+        return repr(value)
+    return value
+
+
+def _is_drake_config(tp) -> bool:
+    """True for a pydrake configuration struct (MultibodyPlantConfig, SimulatorConfig, ...)."""
+    return isinstance(tp, type) and isinstance(getattr(tp, "__fields__", None), tuple)
 
 
 def _variants(tp) -> tuple:
@@ -221,6 +279,15 @@ def check_fields(data, schema, prefix: str = "scenario") -> None:
         return
     if isinstance(data, _Tagged):
         raise ValueError(f"{prefix}: unexpected tag !{data.tag}")
+    if _is_drake_config(schema):  # Drake's bound config structs list their fields
+        if not isinstance(data, Mapping):
+            raise ValueError(f"{prefix}: expected a mapping of fields, got {data!r}")
+        fields = {f.name: f.type for f in schema.__fields__}
+        for key, value in data.items():
+            if key not in fields:
+                raise ValueError(f"{prefix}.{key}: unknown field (known fields: {sorted(fields)})")
+            check_fields(value, fields[key], f"{prefix}.{key}")
+        return
     if dataclasses.is_dataclass(schema):
         if not isinstance(data, Mapping):
             raise ValueError(f"{prefix}: expected a mapping of fields, got {data!r}")

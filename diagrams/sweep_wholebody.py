@@ -87,8 +87,8 @@ class WholeBodyBackend(ScenarioBackend):
             default=WalkingScenario,
             push_duration=push_duration,
         )
-        self.scenario.visualization.enabled = False  # no Meshcat in sweep workers
-        self.scenario.simulation.realtime_rate = 0.0
+        self.scenario.recording.enabled = False  # no Meshcat in sweep workers
+        self.scenario.simulator_config.target_realtime_rate = 0.0
 
     def check_method(self, method: str) -> None:
         apply_method(self.scenario, method)

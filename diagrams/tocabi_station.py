@@ -20,22 +20,25 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import AddContactMaterial, Box, ProximityProperties
+from pydrake.lcm import DrakeLcm
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import (
-    AddMultibodyPlant,
-    CoulombFriction,
-    MultibodyPlant,
-    MultibodyPlantConfig,
-)
-from pydrake.systems.analysis import Simulator
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, Multiplexer
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    LogVectorOutput,
+    Multiplexer,
+    SharedPointerSystem,
+)
+from pydrake.visualization import ApplyVisualizationConfig
 
 import models
 from diagrams.scenario import Scenario
 from systems.fall_detector import FallDetector, SimulationOutcome, simulate_until_fall
 from systems.joint_pd import GravityCompensation, set_pd_gains
-from systems.meshcat_recording import MarkerRecorder, add_meshcat_visualizer, start_recording
+from systems.meshcat_recording import MarkerRecorder, start_recording
 from systems.push import PelvisPush, Push
 
 # Gravity compensation resolves the feet wrenches at the sole centre below each ankle.
@@ -120,13 +123,9 @@ def _add_ground(plant, ground) -> None:
 
 def add_tocabi_plant(builder, *, scenario: Scenario):
     """(plant, scene_graph, model instance): the finalized TOCABI MultibodyPlant of
-    ``scenario.simulation`` (time step, contact approximation) on the ground of
+    ``scenario.plant_config`` (Drake's MultibodyPlantConfig) on the ground of
     ``scenario.ground``, with the joint PD gains in its actuators; nothing else wired."""
-    sim = scenario.simulation
-    config = MultibodyPlantConfig(
-        time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation
-    )
-    plant, scene_graph = AddMultibodyPlant(config, builder)
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     plant.set_name("plant")
     model = models.add_tocabi(plant)
     _add_ground(plant, scenario.ground)
@@ -145,9 +144,9 @@ def make_tocabi_station(
     feedforward_input: bool = False,
     pushes: Sequence[Push] | None = None,
 ) -> TocabiStation:
-    """Build the station for ``scenario`` (validated here); adds a MeshcatVisualizer
-    (illustration geometry, ``scenario.visualization.publish_period``) when ``meshcat`` is
-    given. The pelvis pushes are ``pushes`` if given, else ``scenario.pushes``; they must have
+    """Build the station for ``scenario`` (validated here); adds the visualisers of
+    ``scenario.visualization`` (Drake's VisualizationConfig) when ``meshcat`` is given. The
+    pelvis pushes are ``pushes`` if given, else ``scenario.pushes``; they must have
     absolute start times: a walking diagram resolves "fraction p of SSP k" pushes against its
     gait schedule (Push.resolved) and passes them here."""
     scenario.validate(joint_names=models.ACTUATED_JOINT_NAMES)
@@ -199,12 +198,11 @@ def make_tocabi_station(
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
 
     if meshcat is not None:
-        add_meshcat_visualizer(
-            builder,
-            scene_graph=scene_graph,
-            meshcat=meshcat,
-            publish_period=scenario.visualization.publish_period,
-        )
+        # LCM in memory (no network traffic; the Meshcat visualiser is what is recorded),
+        # owned by the diagram so that it lives as long as the visualisers that publish to it
+        lcm = DrakeLcm("memq://")
+        builder.AddNamedSystem("visualization_lcm", SharedPointerSystem(lcm))
+        ApplyVisualizationConfig(scenario.visualization, builder, meshcat=meshcat, lcm=lcm)
     diagram = builder.Build()
     diagram.set_name("tocabi_station")
     return TocabiStation(
@@ -240,7 +238,7 @@ def build_standing_simulation(
     *, scenario: Scenario, meshcat=None, log_period: float = 0.005
 ) -> StandingSimulation:
     """Station + constant desired state (the initial pose) + loggers; with ``meshcat`` and
-    ``scenario.visualization.markers`` also the CoM ground projection and the push arrow."""
+    ``scenario.recording.markers`` also the CoM ground projection and the push arrow."""
     builder = DiagramBuilder()
     station = make_tocabi_station(scenario=scenario, meshcat=meshcat)
     builder.AddNamedSystem("station", station.diagram)
@@ -252,7 +250,7 @@ def build_standing_simulation(
         name: LogVectorOutput(station.diagram.GetOutputPort(name), builder, log_period)
         for name in ("com", "pelvis_position", "push_force", "tilt")
     }
-    if meshcat is not None and scenario.visualization.markers:
+    if meshcat is not None and scenario.recording.markers:
         markers = builder.AddNamedSystem(
             "markers",
             MarkerRecorder(meshcat=meshcat, publish_period=scenario.visualization.publish_period),
@@ -275,15 +273,15 @@ def simulate_standing(sim: StandingSimulation) -> tuple[SimulationOutcome, objec
     fall. Returns (outcome, root context). Records to Meshcat when ``sim.meshcat`` is set."""
     scenario = sim.station.scenario
     simulator = Simulator(sim.diagram)
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
     root = simulator.get_mutable_context()
     sim.station.set_initial_state(root)
-    simulator.set_target_realtime_rate(scenario.simulation.realtime_rate)
     if sim.meshcat is not None:
         start_recording(sim.meshcat, publish_period=scenario.visualization.publish_period)
     simulator.Initialize()
     outcome = simulate_until_fall(
         simulator,
         fall_detector=sim.station.fall_detector,
-        duration=scenario.simulation.duration,
+        duration=scenario.duration,
     )
     return outcome, root

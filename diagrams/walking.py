@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.geometry import Rgba
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     AffineSystem,
@@ -87,8 +87,8 @@ def resolved_blocks(scenario: WalkingScenario) -> WalkingScenario:
     s.lipm_height = zc
     s.state_estimator.com_height = zc
     s.com_trajectory.com_height = zc
-    s.com_trajectory.control_period = s.simulation.time_step
-    s.zmp_controller.control_period = s.simulation.time_step
+    s.com_trajectory.control_period = s.plant_config.time_step
+    s.zmp_controller.control_period = s.plant_config.time_step
     s.whole_body_ik.velocity_from_finite_difference = s.velocity_feedforward != "none"
     s.swing_foot.initial_left_xy = [0.0, s.gait.foot_y]
     s.swing_foot.initial_right_xy = [0.0, -s.gait.foot_y]
@@ -164,7 +164,7 @@ def _add_markers(builder, meshcat, period, sub) -> None:
 
 def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> WalkingSimulation:
     """The closed loop of Fig. 1 for ``scenario`` (validated here), with loggers and, when
-    ``meshcat`` is given and ``visualization.markers`` is on, the markers."""
+    ``meshcat`` is given and ``recording.markers`` is on, the markers."""
     scenario.validate(joint_names=models.ACTUATED_JOINT_NAMES)
     s = resolved_blocks(scenario)
     zc = s.lipm_height
@@ -250,7 +250,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
         c(com.GetOutputPort("com_acceleration_desired"), st.GetInputPort("com_acceleration"))
 
     add_log_sinks(b, sub, LOGGED, s.log_period, key=log_key)
-    if meshcat is not None and s.visualization.markers:
+    if meshcat is not None and s.recording.markers:
         _add_markers(b, meshcat, s.visualization.publish_period, sub)
     diagram = b.Build()
     diagram.set_name("walking")
@@ -275,13 +275,14 @@ def simulate_walking(sim: WalkingSimulation, *, simulator: Simulator | None = No
     """Run from the standing start to ``scenario.end_time()``, stopping on a fall.
 
     Returns (outcome, log dict, simulator)."""
-    simulator = simulator or Simulator(sim.diagram)
+    if simulator is None:
+        simulator = Simulator(sim.diagram)
+        ApplySimulatorConfig(sim.scenario.simulator_config, simulator)
     root = simulator.get_mutable_context()
     plant = sim.station.plant
     plant_ctx = plant.GetMyMutableContextFromRoot(root)
     plant.SetPositions(plant_ctx, sim.initial_positions)
     plant.SetVelocities(plant_ctx, np.zeros(plant.num_velocities()))
-    simulator.set_target_realtime_rate(sim.scenario.simulation.realtime_rate)
     if sim.meshcat is not None:
         start_recording(sim.meshcat, publish_period=sim.scenario.visualization.publish_period)
     simulator.Initialize()

@@ -186,7 +186,7 @@ def plot_paper_layout(log: dict, path: str | Path, *, title: str = "", feet=None
 
 def run_walking(scenario, *, title: str | None = None, window=None):
     """Build, simulate and write everything for one WalkingScenario: the HTML recording
-    (when ``visualization.enabled``), the PNG in the paper's layout and the npz log.
+    (when ``recording.enabled``), the PNG in the paper's layout and the npz log.
 
     Returns (outcome, log, summary, paths) with paths = {"html", "png", "npz"} (html None
     when not recorded)."""
@@ -195,7 +195,7 @@ def run_walking(scenario, *, title: str | None = None, window=None):
     from diagrams.walking import build_walking_simulation, simulate_walking
     from systems.meshcat_recording import save_recording
 
-    meshcat = Meshcat() if scenario.visualization.enabled else None
+    meshcat = Meshcat() if scenario.recording.enabled else None
     sim = build_walking_simulation(scenario=scenario, meshcat=meshcat)
     outcome, log, _ = simulate_walking(sim)
     paths = {"html": None}

@@ -1,8 +1,8 @@
 """The walking scenario: the station's Scenario plus every walking block's parameters.
 
-``WalkingScenario`` extends :class:`diagrams.scenario.Scenario` (simulation, ground, initial
-pose, joint PD, pushes, fall detection, visualisation, output_dir) with one sub-config per
-block of the paper's Fig. 1 (each the block's own dataclass, defaults in its module):
+``WalkingScenario`` extends :class:`diagrams.scenario.Scenario` (plant, simulator, ground,
+initial pose, joint PD, pushes, fall detection, visualisation, recording, output_dir) with one
+sub-config per block of the paper's Fig. 1 (each the block's own dataclass, defaults in its module):
 gait (footstep planner), pattern, geometry (support and dF bounds), mpc (CP-MPC),
 cp_feedback and zmp_mpc (the balance blocks of comparison methods 3 and 4), stepping (eq. 7),
 dsp_scaler (eq. 8), swing_foot, zmp_controller, com_trajectory,
@@ -67,7 +67,7 @@ def _default_zmp() -> ZmpControllerParams:
     return ZmpControllerParams(ankle_angle_limit=0.05)
 
 
-@dataclass
+@dataclass(eq=False)  # Scenario.__eq__: Drake's config structs compare by identity
 class WalkingScenario(Scenario):
     """Everything a whole-body walking run needs (see the module docstring)."""
 
@@ -114,10 +114,10 @@ class WalkingScenario(Scenario):
             f"{prefix}.final_cp_tolerance", self.final_cp_tolerance, 0.0, 1.0, unit="m"
         )
         require_in_range(f"{prefix}.log_period", self.log_period, 0.0, 0.1, unit="s", low_open=True)
-        if abs(self.swing_foot.control_period - self.simulation.time_step) > 1e-12:
+        if abs(self.swing_foot.control_period - self.plant_config.time_step) > 1e-12:
             raise ValueError(
                 f"{prefix}.swing_foot.control_period = {self.swing_foot.control_period:g} s: "
-                f"must equal simulation.time_step = {self.simulation.time_step:g} s"
+                f"must equal plant_config.time_step = {self.plant_config.time_step:g} s"
             )
 
     def resolved_pushes(self) -> list[Push]:
@@ -129,22 +129,24 @@ class WalkingScenario(Scenario):
         """Simulated time [s] of the run."""
         if self.run_to_walk_end:
             return plan_footsteps(self.gait).end_time() + self.stand_after_walk
-        return self.simulation.duration
+        return self.duration
 
     def station_scenario(self) -> Scenario:
         """A plain Scenario for make_tocabi_station (pushes resolved, walking fields dropped)."""
         base = Scenario(
             name=self.name,
-            simulation=copy.deepcopy(self.simulation),
+            plant_config=copy.deepcopy(self.plant_config),
+            simulator_config=copy.deepcopy(self.simulator_config),
             ground=copy.deepcopy(self.ground),
             initial_pose=copy.deepcopy(self.initial_pose),
             joint_pd=copy.deepcopy(self.joint_pd),
             pushes=self.resolved_pushes(),
             fall_detection=copy.deepcopy(self.fall_detection),
             visualization=copy.deepcopy(self.visualization),
+            recording=copy.deepcopy(self.recording),
             output_dir=self.output_dir,
         )
-        base.simulation.duration = self.end_time()
+        base.duration = self.end_time()
         return base
 
     def npz_path(self) -> Path:

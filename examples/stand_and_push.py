@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     scenario = load_scenario(args.scenario, joint_names=ACTUATED_JOINT_NAMES)
     if args.out is not None:
         scenario.output_dir = str(args.out)
-    meshcat = Meshcat() if scenario.visualization.enabled else None
+    meshcat = Meshcat() if scenario.recording.enabled else None
 
     sim = build_standing_simulation(scenario=scenario, meshcat=meshcat)
     outcome, root = simulate_standing(sim)

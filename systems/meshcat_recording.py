@@ -1,9 +1,9 @@
 """Headless Meshcat recording, exported as a self-contained HTML file, plus animated markers.
 
-- :class:`VisualizationParams`: on/off, publish period, markers, HTML path.
-- :func:`add_meshcat_visualizer`: MeshcatVisualizer (illustration geometry) on a builder.
+- :class:`RecordingParams`: on/off, markers, HTML path (the frame period and the geometry
+  layers are Drake's ``VisualizationConfig``, applied by the station).
 - :class:`MarkerRecorder`: LeafSystem sampling its input ports at the publish period and
-  animating markers under ``/markers/<name>`` (out of ``/drake/visualizer``). Meshcat
+  animating markers under ``/markers/<name>`` (out of ``/drake/illustration``). Meshcat
   recordings cannot change geometry over time, so every marker's geometry is created once in
   ``add_*`` and only its pose, ``scale`` and ``visible`` are animated. Later issues add
   markers by calling ``add_point`` / ``add_arrow`` (one line each) before ``Build()``.
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Cylinder, MeshcatVisualizer, MeshcatVisualizerParams, Rgba, Role
+from pydrake.geometry import Cylinder, Rgba
 from pydrake.geometry import Sphere as SphereShape
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
@@ -35,24 +35,16 @@ MARKER_ROOT = "/markers"
 
 
 @dataclass
-class VisualizationParams:
+class RecordingParams:
     """Meshcat recording options."""
 
-    enabled: bool = True  # record the run to HTML
-    publish_period: float = 1.0 / 32.0  # [s] visualizer and marker sample period
-    markers: bool = True  # CoM ground projection and push arrow
-    html_path: str | None = None  # file; None = <output_dir>/<scenario name>.html
+    enabled: bool = True  # [-] record the run to a self-contained HTML file
+    markers: bool = True  # [-] CoM, CP, ZMP, footstep and push markers
+    html_path: str | None = None  # [path] None = <output_dir>/<scenario name>.html
 
-    def validate(self, prefix: str = "visualization") -> None:
-        require_positive(f"{prefix}.publish_period", self.publish_period, unit="s")
-
-
-def add_meshcat_visualizer(builder, *, scene_graph, meshcat, publish_period: float):
-    """Add a MeshcatVisualizer (illustration role, under /drake/visualizer)."""
-    params = MeshcatVisualizerParams()
-    params.publish_period = publish_period
-    params.role = Role.kIllustration
-    return MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+    def validate(self, prefix: str = "recording") -> None:
+        if self.html_path is not None and not str(self.html_path).endswith(".html"):
+            raise ValueError(f"{prefix}.html_path = {self.html_path!r}: must end in .html")
 
 
 def start_recording(meshcat, *, publish_period: float) -> None:

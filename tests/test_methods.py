@@ -89,7 +89,7 @@ def test_yaml_method_builds_the_diagram_of_the_method_flag_lipm(form):
 def test_yaml_method_builds_the_diagram_of_the_method_flag_whole_body():
     from diagrams.walking import build_walking_simulation
 
-    base = "name: m\ngait: {n_steps: 2}\nvisualization: {enabled: false}\n"
+    base = "name: m\ngait: {n_steps: 2}\nrecording: {enabled: false}\n"
     for name, tag in method_tags().items():
         from_yaml = load_walking_scenario(base + f"method: !{tag} {{}}\n")
         flag = apply_method(load_walking_scenario(base), name)

@@ -47,7 +47,7 @@ def test_marker_recorder_animates_points_and_arrows(meshcat, tmp_path):
 def test_html_holds_robot_and_marker_animation(meshcat, tmp_path):
     meshcat.Delete()
     scenario = Scenario(name="recording", output_dir=str(tmp_path))
-    scenario.simulation.duration = 1.0
+    scenario.duration = 1.0
     scenario.pushes = [Push(magnitude=75.0, direction_deg=270.0, duration=0.2, start_time=0.5)]
     sim = build_standing_simulation(scenario=scenario, meshcat=meshcat)
     outcome, _ = simulate_standing(sim)
@@ -57,13 +57,13 @@ def test_html_holds_robot_and_marker_animation(meshcat, tmp_path):
     assert "<html" in html.lower() and "viewer.handle_command" in html
     tracks = read_recorded_animation(html)
     fps = 1.0 / scenario.visualization.publish_period
-    body_paths = [p for p in tracks if p.startswith("/drake/visualizer/") and "Pelvis" in p]
+    body_paths = [p for p in tracks if p.startswith("/drake/illustration/") and "Pelvis" in p]
     assert body_paths, sorted(tracks)[:10]
     pelvis = tracks[body_paths[0]][".position"]
-    assert len(pelvis) >= 0.9 * fps * scenario.simulation.duration  # a frame per period
+    assert len(pelvis) >= 0.9 * fps * scenario.duration  # a frame per period
     xs = np.array([v[0] for _, v in pelvis])
     assert xs.max() - xs.min() > 1e-3  # the pushed robot moves in the recording
-    n_bodies = sum(p.startswith("/drake/visualizer/") for p in tracks)
+    n_bodies = sum(p.startswith("/drake/illustration/") for p in tracks)
     assert n_bodies >= 30  # every link is animated
     com = tracks["/markers/com_ground"][".position"]
     assert all(abs(v[2] - 0.003) < 1e-9 for _, v in com)  # on the ground

@@ -13,8 +13,8 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "stan
 def test_example_scenario_loads():
     scenario = load_scenario(EXAMPLE, joint_names=models.ACTUATED_JOINT_NAMES)
     assert scenario.name == "stand_and_push"
-    assert scenario.simulation.time_step == 5e-4
-    assert scenario.simulation.contact_approximation == "sap"
+    assert scenario.plant_config.time_step == 5e-4
+    assert scenario.plant_config.discrete_contact_approximation == "sap"
     (push,) = scenario.pushes
     assert push.impulse() == pytest.approx(15.0)
     assert push.force(1.1)[0] == pytest.approx(-75.0)  # from the front: -x
@@ -22,9 +22,9 @@ def test_example_scenario_loads():
 
 
 def test_defaults_and_partial_yaml():
-    scenario = load_scenario("simulation: {duration: 1.5}\n")
-    assert scenario.simulation.duration == 1.5
-    assert scenario.simulation.time_step == Scenario().simulation.time_step
+    scenario = load_scenario("duration: 1.5\n")
+    assert scenario.duration == 1.5
+    assert scenario.plant_config.time_step == Scenario().plant_config.time_step
     assert scenario.pushes == []
     text = "pushes:\n  - {magnitude: 225, ssp_index: 5, fraction_left: 0.7}\n"
     (push,) = load_scenario(text).pushes
@@ -33,27 +33,30 @@ def test_defaults_and_partial_yaml():
 
 def test_name_from_file_stem(tmp_path):
     path = tmp_path / "my_run.yaml"
-    path.write_text("simulation: {duration: 1.0}\n")
+    path.write_text("duration: 1.0\n")
     assert load_scenario(path).name == "my_run"
 
 
 BAD = [
     ("simulaton: {duration: 1}", "scenario.simulaton: unknown field"),
-    ("simulation: {tim_step: 0.001}", "scenario.simulation.tim_step: unknown field"),
+    ("plant_config: {tim_step: 0.001}", "scenario.plant_config.tim_step: unknown field"),
+    ("simulator_config: {target_realtime_rate: -1}", "simulator_config.target_realtime_rate"),
+    ("visualization: {publish_proximity: 3}", "publish_proximity = 3: must be true or false"),
     ("pushes: [{magnitude: 5, start_time: 1, strength: 3}]", r"scenario.pushes\[0\].strength"),
     ("joint_pd: {joint_gains: {L_Knee_Joint: {kp: 1, kv: 2}}}", "kv: unknown field"),
-    ("simulation: {duration: -1.0}", "scenario.simulation.duration"),
+    ("duration: -1.0", "scenario.duration"),
     ("pushes: [{magnitude: 5, start_time: 1, duration: -0.2}]", r"pushes\[0\].duration"),
     ("pushes: [{magnitude: .nan, start_time: 1}]", r"pushes\[0\].magnitude = nan"),
     ("pushes: [{magnitude: 5, direction_deg: .inf, start_time: 1}]", "direction_deg"),
     ("joint_pd: {joint_gains: {L_Knee_Joint: {kp: -100, kd: 5}}}", r"L_Knee_Joint'\].kp"),
     ("joint_pd: {group_gains: {legs: {kp: 100, kd: -5}}}", r"'legs'\].kd"),
     ("joint_pd: {joint_gains: {L_Kne_Joint: {kp: 1, kd: 1}}}", "L_Kne_Joint.*unknown joint"),
-    ("simulation: {contact_approximation: tamsi}", "contact_approximation"),
-    ("simulation: {time_step: abc}", "time_step = 'abc': must be a number"),
+    ("plant_config: {discrete_contact_approximation: tamsi}", "discrete_contact_approximation"),
+    ("plant_config: {time_step: abc}", "time_step = 'abc': must be a number"),
     ("initial_pose: {joint_overrides: {L_Knee_Joint: .nan}}", "joint_overrides"),
     ("fall_detection: {min_pelvis_height: -0.1}", "min_pelvis_height"),
     ("visualization: {publish_period: 0}", "publish_period"),
+    ("recording: {html_path: out/x.png}", "recording.html_path"),
     ("pushes: {magnitude: 5}", "scenario.pushes: expected a list"),
 ]
 

@@ -19,8 +19,8 @@ from systems.push import Push
 
 def _run(duration, pushes=()):
     scenario = Scenario(name="test_standing", pushes=list(pushes))
-    scenario.simulation.duration = duration
-    scenario.visualization.enabled = False
+    scenario.duration = duration
+    scenario.recording.enabled = False
     sim = build_standing_simulation(scenario=scenario)
     outcome, root = simulate_standing(sim)
     return sim, outcome, root
@@ -38,7 +38,7 @@ def test_fall_reason_thresholds():
 
 def test_fall_detector_ports_on_a_tilted_robot():
     scenario = Scenario(name="tilted")
-    scenario.visualization.enabled = False
+    scenario.recording.enabled = False
     sim = build_standing_simulation(scenario=scenario)
     root = sim.diagram.CreateDefaultContext()
     sim.station.set_initial_state(root)
@@ -106,7 +106,7 @@ def test_far_larger_push_ends_in_fell_cleanly():
 
 def test_station_ports_and_resolved_pushes():
     scenario = Scenario(name="ports")
-    scenario.visualization.enabled = False
+    scenario.recording.enabled = False
     scenario.pushes = [Push(magnitude=50.0, ssp_index=2, fraction_left=0.5)]
     with pytest.raises(ValueError, match="resolve"):
         make_tocabi_station(scenario=scenario)
@@ -127,7 +127,7 @@ def test_station_ports_and_resolved_pushes():
 
 def test_initial_pose_offset_and_yaw():
     scenario = Scenario(name="moved")
-    scenario.visualization.enabled = False
+    scenario.recording.enabled = False
     scenario.initial_pose.feet_midpoint_xy = [0.5, -0.2]
     scenario.initial_pose.yaw_deg = 90.0
     station = make_tocabi_station(scenario=scenario)

@@ -22,7 +22,7 @@ from systems.zmp_mpc import ZmpMpcController
 
 def base_scenario(full: bool, *, steps: int) -> WalkingScenario:
     s = WalkingScenario(name="test_walking")
-    s.visualization.enabled = False
+    s.recording.enabled = False
     s.gait.n_steps = 14 if full else steps
     if not full:  # a shorter standing start: the gait clock only moves
         s.gait.t_init = 1.2
@@ -39,7 +39,7 @@ def push_scenario(*, late: bool = False, stepping: bool = True) -> WalkingScenar
     different experiment, not a shorter form of this one)."""
     name = "dsp_scaler_push" if late else "push_recovery"
     s = load_walking_scenario(f"examples/scenarios/{name}.yaml")
-    s.visualization.enabled = False
+    s.recording.enabled = False
     if not stepping:  # the floor of the comparison: fixed footsteps, MPC ZMP only
         s.method = NoStepping()
     return s
@@ -249,7 +249,7 @@ def test_bad_walking_scenarios_name_the_field(text, field):
 
 def test_one_lipm_height_everywhere():
     s = WalkingScenario()
-    s.visualization.enabled = False
+    s.recording.enabled = False
     sim = build_walking_simulation(scenario=copy.deepcopy(s))
     zc = sim.scenario.lipm_height
     assert 0.85 < zc < 0.93
@@ -285,7 +285,7 @@ def test_stance_ankle_feedforward_oscillates_standing(mode, oscillates):
     oscillation of the ankle offsets at the 2 kHz sample rate; without it they are quiet."""
     s = base_scenario(False, steps=1)
     s.run_to_walk_end = False
-    s.simulation.duration = 0.25
+    s.duration = 0.25
     s.log_period = 0.0005
     s.velocity_feedforward = mode
     outcome, log, _ = simulate_walking(build_walking_simulation(scenario=s))
@@ -302,7 +302,7 @@ def test_recording_has_the_walking_markers(tmp_path):
 
     s = base_scenario(False, steps=1)
     s.run_to_walk_end = False
-    s.simulation.duration = 0.3
+    s.duration = 0.3
     s.pushes = [Push(magnitude=40.0, start_time=0.1, duration=0.1)]
     meshcat = Meshcat()
     simulate_walking(build_walking_simulation(scenario=s, meshcat=meshcat))

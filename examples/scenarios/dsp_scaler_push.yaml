@@ -5,10 +5,11 @@
 # default to the values in its module (systems/*.py); see diagrams/walking_scenario.py.
 name: dsp_scaler_push
 method: !ProposedDsp {}          # proposed method (eq. (7), 500:1:1000) with the DSP scaler (eq. (8))
-simulation:
+plant_config:                  # Drake MultibodyPlantConfig
   time_step: 0.0005            # [s] plant step: joint PD and the control chain at 2 kHz
-  contact_approximation: sap
-  realtime_rate: 0.0           # 0 = as fast as possible
+  discrete_contact_approximation: sap
+simulator_config:              # Drake SimulatorConfig
+  target_realtime_rate: 0.0           # 0 = as fast as possible
 gait:
   n_steps: 14                  # SSPs; SSP 1 is left support (the right foot swings first)
   t_ssp: 0.6                   # [s]
@@ -26,9 +27,10 @@ velocity_feedforward: legs_swing_ankle  # IK v_des on all leg joints but the sta
 fall_detection:
   min_pelvis_height: 0.55      # [m]
   max_tilt_deg: 40.0           # [deg]
-visualization:
-  enabled: true
+visualization:                 # Drake VisualizationConfig
   publish_period: 0.03125      # [s] 32 frames per second
+recording:
+  enabled: true
   markers: true                # CoM, measured CP, desired/measured ZMP, steps, push arrow
 run_to_walk_end: true          # simulate to the end of the walk + stand_after_walk
 stand_after_walk: 1.0          # [s]
