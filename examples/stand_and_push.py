@@ -1,6 +1,6 @@
 """Stand TOCABI in the walking-ready pose, push its pelvis, record the run.
 
-    python examples/stand_and_push.py [--scenario path.yaml] [--out dir]
+    python examples/stand_and_push.py [--scenario path.yaml] [--scenario-text YAML] [--out dir]
 
 Writes <out>/<scenario>.html (a Meshcat recording that plays in a browser, no server needed)
 and <out>/<scenario>.png (CoM x, y, pelvis height and push force against time), and prints
@@ -52,10 +52,13 @@ def plot(sim, root, outcome, path: Path) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO)
+    parser.add_argument("--scenario-text", default=None, help="YAML overrides of the scenario")
     parser.add_argument("--out", type=Path, default=None, help="output directory")
     args = parser.parse_args(argv)
 
-    scenario = load_scenario(args.scenario, joint_names=ACTUATED_JOINT_NAMES)
+    scenario = load_scenario(
+        args.scenario, joint_names=ACTUATED_JOINT_NAMES, overrides=args.scenario_text
+    )
     if args.out is not None:
         scenario.output_dir = str(args.out)
     meshcat = Meshcat() if scenario.recording.enabled else None
@@ -68,7 +71,7 @@ def main(argv=None) -> int:
     plot(sim, root, outcome, scenario.png_path())
     print(f"wrote {scenario.png_path()}")
     print(outcome)  # "survived (t = ...)" or "fell at t = ... (reason)"
-    return 0
+    return 0 if outcome.survived else 1
 
 
 if __name__ == "__main__":
