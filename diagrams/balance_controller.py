@@ -1,4 +1,4 @@
-"""The balance-controller block of each comparison method (issue 5, paper Sec. VI-B).
+"""The balance-controller block of each comparison method (paper Sec. VI-B).
 
 One table, ``METHOD_CONTROLLERS``, maps a method name (the keys of
 ``diagrams.sweep_backends.METHOD_SWITCHES``) to the block that turns the measured state and the

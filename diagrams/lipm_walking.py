@@ -11,7 +11,7 @@ the dF bounds allow), checked at every simulator step, or when the walk ends wit
 outside the final support box (by more than ``final_cp_tolerance``, 1 mm). A fall ends the
 simulation early.
 
-Controller variants (issue 5, paper Sec. VI-B): ``LipmScenario.method`` picks the balance
+Controller variants (paper Sec. VI-B): ``LipmScenario.method`` picks the balance
 controller block, named ``cp_mpc`` in every variant (``diagrams.balance_controller``): the CP-MPC of
 eq. (6) (``systems/cp_mpc.py``), the instantaneous CP feedback of [15]
 (``systems/cp_feedback.py``) or the ZMP-tracking MPC of [21] (``systems/zmp_mpc.py``). The

@@ -6,8 +6,8 @@ Every field has a default and a unit comment; each block's parameters are its ow
 validates the whole tree: an unknown field, a negative duration, a NaN force or a gain of the
 wrong sign raises ValueError naming the field (e.g. ``scenario.pushes[0].magnitude``).
 
-Later issues add sub-configs (gait, mpc, stepping, ...) as further fields with defaults; the
-unknown-field check and ``validate()`` pick them up without changes here.
+Sub-configs (gait, mpc, stepping, ...) are further fields with defaults; the unknown-field
+check and ``validate()`` pick up a new one without changes here.
 """
 
 import dataclasses

@@ -5,13 +5,14 @@
 - :class:`MarkerRecorder`: LeafSystem sampling its input ports at the publish period and
   animating markers under ``/markers/<name>`` (out of ``/drake/visualizer``). Meshcat
   recordings cannot change geometry over time, so every marker's geometry is created once in
-  ``add_*`` and only its pose, ``scale`` and ``visible`` are animated. Later issues add
-  markers by calling ``add_point`` / ``add_arrow`` (one line each) before ``Build()``.
+  ``add_*`` and only its pose, ``scale`` and ``visible`` are animated. A new marker is
+  one call of ``add_point`` / ``add_arrow`` before ``Build()``.
   - ``add_point(name, ...)``: input (2: x, y on the ground, or 3: x, y, z); hidden while the
     input is not finite.
   - ``add_arrow(name, ...)``: input (6: application point xyz, force xyz [N]); drawn ending at
     the point, length ``metres_per_newton`` * |F|; visible only while |F| > ``min_force``.
-- :func:`start_recording` / :func:`save_recording`: StartRecording, then StopRecording +
+- :func:`start_recording` / :func:`save_recording`: the camera framing the robot and
+  StartRecording, then StopRecording +
   PublishRecording + StaticHtml written to a file that plays in a browser with no server.
 - :func:`read_recorded_animation`: decodes the HTML's embedded msgpack commands and returns
   the animation tracks per scene path (used by the tests).
@@ -32,6 +33,10 @@ from pydrake.systems.framework import LeafSystem
 from systems.validation import require_positive
 
 MARKER_ROOT = "/markers"
+# The camera the recording opens with: in front of the robot's right side, looking at its
+# hips, so that a humanoid walking in place about the world origin fills the view.
+CAMERA_IN_WORLD = (1.0, -1.6, 1.0)  # [m] camera position, world (z up)
+CAMERA_TARGET = (-0.1, 0.0, 0.7)  # [m] point looked at, world
 
 
 @dataclass
@@ -55,8 +60,16 @@ def add_meshcat_visualizer(builder, *, scene_graph, meshcat, publish_period: flo
     return MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
 
 
-def start_recording(meshcat, *, publish_period: float) -> None:
-    """Start recording at 1 / publish_period frames per second (not sent live)."""
+def start_recording(
+    meshcat,
+    *,
+    publish_period: float,
+    camera_in_world=CAMERA_IN_WORLD,
+    camera_target=CAMERA_TARGET,
+) -> None:
+    """Point the camera at the robot, then start recording at 1 / publish_period frames per
+    second (not sent live). The recording opens with this camera pose."""
+    meshcat.SetCameraPose(np.asarray(camera_in_world, float), np.asarray(camera_target, float))
     meshcat.StartRecording(
         frames_per_second=1.0 / publish_period, set_visualizations_while_recording=False
     )

@@ -17,8 +17,8 @@ T_ssp^opt from the stepping controller, eq. (7), changing during the swing.
   retarget_lock_time after a re-target) and hold. Both default to 1 (the published timing).
   Measured (whole-body walk in place, 14 steps): with the joint PD's inertial feed-forward
   (systems/joint_pd.py) the feet land within 3.6 mm of F_des at the published timing (17-22 mm
-  without it). touchdown_phase 0.9 was tried before that fix (<= 8 mm, but the paper's
-  Fig. 3(a) push was then no longer survived: the foot is on the ground while the stepping
+  without it). Without the feed-forward, touchdown_phase 0.9 lands within 8 mm, but the
+  paper's Fig. 3(a) push is then not survived (the foot is on the ground while the stepping
   controller still moves F_des), so the defaults stay at the published timing.
   On a change of T_ssp the phase is re-timed from its current value and rate:
   s(t0 + tau) = s0 + sd0 tau + c tau^2 with s(T_ssp) = 1, so z and zdot stay continuous and

@@ -11,7 +11,10 @@ from pydrake.systems.primitives import ConstantVectorSource
 from diagrams.scenario import Scenario
 from diagrams.tocabi_station import build_standing_simulation, simulate_standing
 from systems.meshcat_recording import (
+    CAMERA_IN_WORLD,
+    CAMERA_TARGET,
     MarkerRecorder,
+    read_html_commands,
     read_recorded_animation,
     save_recording,
     start_recording,
@@ -41,6 +44,27 @@ def test_marker_recorder_animates_points_and_arrows(meshcat, tmp_path):
     assert len(positions) >= 5
     np.testing.assert_allclose(positions[-1][1], [0.2, -0.1, 0.003])
     assert not any(v for _, v in tracks["/markers/force"][".visible"])  # no force, no arrow
+
+
+def test_recording_opens_with_the_camera_on_the_robot(meshcat, tmp_path):
+    meshcat.Delete()
+    start_recording(meshcat, publish_period=0.1)
+    html = save_recording(meshcat, tmp_path / "camera.html").read_text()
+    commands = [c for c in read_html_commands(html) if isinstance(c, dict)]
+    position = [
+        c["value"]
+        for c in commands
+        if c.get("type") == "set_property"
+        and c.get("path") == "/Cameras/default/rotated/<object>"
+        and c.get("property") == "position"
+    ]
+    target = [c["value"] for c in commands if c.get("type") == "set_target"]
+    x, y, z = CAMERA_IN_WORLD  # three.js is y up: (x, z, -y)
+    np.testing.assert_allclose(position[-1], [x, z, -y])
+    tx, ty, tz = CAMERA_TARGET
+    np.testing.assert_allclose(target[-1], [tx, tz, -ty])
+    # the robot (about the origin, 1.6 m tall) is in view: within 3 m of the camera
+    assert np.linalg.norm(np.subtract(CAMERA_IN_WORLD, CAMERA_TARGET)) < 3.0
 
 
 @pytest.mark.slow

@@ -1,0 +1,398 @@
+"""Write docs/results.md from the disturbance-polygon sweeps committed in results/.
+
+    .venv/bin/python scripts/make_results_md.py           # (re)write docs/results.md
+    .venv/bin/python scripts/make_results_md.py --check   # exit 1 if docs/results.md is stale
+
+Every figure in docs/results.md comes from the trial CSVs (one row per trial): the vertex of
+a (method, case, direction) is the largest impulse survived in its bisection, the smallest
+fallen impulse gives its bracket, and the area is the shoelace area of
+``polygon_area`` (the sweep's own function). Each vertex and area is checked against the
+``<stem>_polygons.csv`` the sweep wrote beside the trials, so a CSV that does not replay to
+its own polygons stops the script. The paper's figures are constants below, quoted beside
+ours. LIPM sweeps (``results/dp_lipm_*.csv``) are picked up when they are committed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+try:  # the sweep maths lives in sweeps/ once the sweep machinery leaves diagrams/
+    from sweeps.disturbance_polygon import polygon_area
+except ImportError:
+    from diagrams.disturbance_polygon import polygon_area
+
+RESULTS = ROOT / "results"
+OUTPUT = ROOT / "docs" / "results.md"
+
+# The code the committed whole-body results come from (its trials carry this fingerprint).
+SOURCE_COMMIT = "5d15bcd"
+SOURCE_FINGERPRINT = "42cba84b7adf7ed1"
+
+METHOD_LABELS = {
+    "proposed": "proposed",
+    "proposed_dsp": "proposed with the DSP scaler",
+    "cpmpc_khadiv": "2) CP-MPC [11] + stepping [24]",
+    "cp_feedback_khadiv": "3) CP feedback [15] + stepping [24]",
+    "zmp_mpc_stepping": "4) ZMP-MPC with dF [21] + our stepping",
+    "no_stepping": "no stepping",
+}
+METHOD_NUMBERS = {"cpmpc_khadiv": 2, "cp_feedback_khadiv": 3, "zmp_mpc_stepping": 4}
+FIG3B_METHODS = tuple(m for m in METHOD_LABELS if m != "proposed_dsp")
+FIG3B_CASES = (("p70", "70 % left"), ("p50", "50 % left"), ("p30", "30 % left"))
+# The paper's Fig. 3(b): the proposed method's area over method 2 and method 4, in %.
+PAPER_OVER = {
+    "cpmpc_khadiv": {"p70": 10.9, "p50": 17.2, "p30": 12.5},
+    "zmp_mpc_stepping": {"p70": 55.8, "p50": 67.7, "p30": 52.7},
+}
+# The paper's Fig. 4(b): the scaler's gain at each nominal T_dsp [s], in %, and the area of
+# the walk without the scaler against T_dsp = 0.3 s without it.
+PAPER_SCALER_GAIN = {0.3: "+13.8 %", 0.2: "+10.1 %", 0.1: "+8.4 %"}
+PAPER_VS_LONGEST = {0.3: "", 0.2: "-6.1 %", 0.1: "walking unstable"}
+
+WHOLEBODY_COMMAND = (
+    ".venv/bin/python examples/disturbance_polygon.py --backend wholebody "
+    "--scenario examples/scenarios/push_recovery.yaml --setting full"
+)
+LIPM_COMMAND = ".venv/bin/python examples/disturbance_polygon.py --setting full"
+
+
+@dataclass
+class Vertex:
+    """One bisection's outcome: largest impulse survived, smallest fallen [N s]."""
+
+    survived: float  # largest survived impulse [N s]; 0 if none survived
+    fallen: float  # smallest fallen impulse [N s]; nan if none fell
+    row: dict | None  # the trial row at ``survived`` (None if none survived)
+
+
+@dataclass
+class Sweep:
+    """The trials of one committed sweep CSV, reduced to vertices and areas."""
+
+    stem: str
+    backend: str
+    methods: tuple[str, ...]
+    cases: tuple[str, ...]
+    t_dsp: dict  # case -> nominal T_dsp [s] or None
+    directions: tuple[float, ...]
+    vertices: dict  # (method, case, direction) -> Vertex
+    areas: dict  # (method, case) -> area [(N s)^2]
+    trials: int
+    trial_time_s: float  # sum of the trials' wall times [s]
+    fingerprints: tuple[str, ...]
+    low: float  # lowest impulse tried [N s]
+    high: float  # highest impulse tried [N s]
+    bracket: float  # largest (smallest fallen - largest survived) of the bracketed vertices
+
+
+def _first_seen(values) -> tuple:
+    return tuple(dict.fromkeys(values))
+
+
+def read_sweep(csv_path: Path) -> Sweep:
+    """Reduce a sweep's trial CSV to vertices and areas; check them against its polygons."""
+    with csv_path.open(newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r.get("survived") in ("0", "1")]
+    if not rows:
+        raise ValueError(f"{csv_path}: no finished trials")
+    by_search: dict = defaultdict(list)
+    for r in rows:
+        by_search[(r["method"], r["case"], float(r["direction_deg"]))].append(r)
+    vertices = {}
+    for key, trials in by_search.items():
+        ok = [t for t in trials if t["survived"] == "1"]
+        bad = [float(t["impulse_Ns"]) for t in trials if t["survived"] == "0"]
+        best = max(ok, key=lambda t: float(t["impulse_Ns"])) if ok else None
+        vertices[key] = Vertex(
+            survived=float(best["impulse_Ns"]) if best else 0.0,
+            fallen=min(bad) if bad else math.nan,
+            row=best,
+        )
+    methods = _first_seen(r["method"] for r in rows)
+    cases = _first_seen(r["case"] for r in rows)
+    directions = tuple(sorted({k[2] for k in vertices}))
+    areas = {}
+    for m in methods:
+        for c in cases:
+            radii = [vertices[(m, c, d)].survived for d in directions]
+            areas[(m, c)] = polygon_area(directions, radii)
+    t_dsp = {}
+    for r in rows:
+        t_dsp.setdefault(r["case"], float(r["t_dsp"]) if r["t_dsp"] else None)
+    gaps = [v.fallen - v.survived for v in vertices.values() if v.row and v.fallen == v.fallen]
+    sweep = Sweep(
+        stem=csv_path.stem,
+        backend=rows[0]["backend"],
+        methods=methods,
+        cases=cases,
+        t_dsp=t_dsp,
+        directions=directions,
+        vertices=vertices,
+        areas=areas,
+        trials=len(rows),
+        trial_time_s=sum(float(r["wall_s"]) for r in rows),
+        fingerprints=_first_seen(r["fingerprint"] for r in rows),
+        low=min(float(r["impulse_Ns"]) for r in rows),
+        high=max(float(r["impulse_Ns"]) for r in rows),
+        bracket=max(gaps) if gaps else math.nan,
+    )
+    check_against_polygons(sweep, csv_path.with_name(f"{csv_path.stem}_polygons.csv"))
+    return sweep
+
+
+def check_against_polygons(sweep: Sweep, path: Path) -> None:
+    """The sweep's own vertices and areas (its _polygons.csv) must equal the replayed ones."""
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: the sweep's polygons are missing")
+    with path.open(newline="") as f:
+        for r in csv.DictReader(f):
+            key = (r["method"], r["case"], float(r["direction_deg"]))
+            if r["status"] == "unfinished" or key not in sweep.vertices:
+                raise ValueError(f"{path}: {key} is not finished in {sweep.stem}.csv")
+            ours = sweep.vertices[key].survived
+            area = sweep.areas[(r["method"], r["case"])]
+            if abs(ours - float(r["max_impulse_Ns"])) > 1e-9 or abs(area - float(r["area"])) > 1e-6:
+                raise ValueError(f"{path}: {key} does not replay to its vertex or area")
+
+
+def pct(top: float, base: float) -> str:
+    return f"{100.0 * (top / base - 1.0):+.1f} %" if base > 0 else "n/a"
+
+
+def table(header: list[str], rows: list[list[str]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return out
+
+
+def vertex_text(v: Vertex) -> str:
+    return "0" if v.row is None else f"{v.survived:.1f}"
+
+
+def provenance(sweep: Sweep) -> str:
+    hours = sweep.trial_time_s / 3600.0
+    return (
+        f"`results/{sweep.stem}.csv`: {sweep.trials} trials ({hours:.1f} h of trial time), "
+        f"code fingerprint {', '.join(sweep.fingerprints)}."
+    )
+
+
+def setting_text(sweep: Sweep) -> str:
+    return (
+        f"{len(sweep.directions)} directions every "
+        f"{sweep.directions[1] - sweep.directions[0]:g} deg; bisection from {sweep.low:g} to "
+        f"{sweep.high:g} N s, ended at a bracket of at most {sweep.bracket:.2f} N s"
+    )
+
+
+def vertex_table(sweep: Sweep, label_rows) -> list[str]:
+    """``label_rows``: (first columns, method, case) per row."""
+    header_lead, rows_spec = label_rows
+    header = header_lead + [f"{d:g}" for d in sweep.directions] + ["area"]
+    rows = []
+    for lead, m, c in rows_spec:
+        cells = [vertex_text(sweep.vertices[(m, c, d)]) for d in sweep.directions]
+        rows.append(lead + cells + [f"{sweep.areas[(m, c)]:.0f}"])
+    return table(header, rows)
+
+
+def fig3b_section(title: str, sweeps: dict, command: str) -> list[str]:
+    """Areas, the paper's ratios and vertices of the Fig. 3(b) grid (one sweep per case)."""
+    out = [f"## {title}", ""]
+    cases = [(c, label) for c, label in FIG3B_CASES if c in sweeps]
+    for c, label in cases:
+        out.append(f"- {label}: {provenance(sweeps[c])}")
+    first = sweeps[cases[0][0]]
+    out += [
+        "",
+        f"Push at SSP 5 (left support), 0.2 s, {setting_text(first)}. Areas in (N s)^2. "
+        f"Each case is printed (vertices to 0.01 N s, areas, ratios) and its plot "
+        f"`results/<stem>.png` written by `{command} --cases <case> --out results/<stem>`, "
+        "which replays the committed trials in seconds on the code that made them.",
+        "",
+    ]
+    methods = [m for m in FIG3B_METHODS if all(m in sweeps[c].methods for c, _ in cases)]
+    rows = [
+        [METHOD_LABELS[m]] + [f"{sweeps[c].areas[(m, c)]:.0f}" for c, _ in cases] for m in methods
+    ]
+    for base, paper in PAPER_OVER.items():
+        if base not in methods:
+            continue
+        cells = [
+            f"{pct(sweeps[c].areas[('proposed', c)], sweeps[c].areas[(base, c)])} "
+            f"(paper {paper[c]:+.1f} %)"
+            for c, _ in cases
+        ]
+        rows.append([f"proposed over method {METHOD_NUMBERS[base]}"] + cells)
+    if "no_stepping" in methods:
+        cells = [
+            pct(sweeps[c].areas[("proposed", c)], sweeps[c].areas[("no_stepping", c)])
+            for c, _ in cases
+        ]
+        rows.append(["proposed over no stepping (not in the paper)"] + cells)
+    out += table(["method"] + [label for _, label in cases], rows)
+    out += [
+        "",
+        "Vertices: the largest impulse survived [N s] per push direction (paper convention: "
+        "90 deg pushes from back to front, +x; 0 deg towards -y); 0 = the lowest impulse fell.",
+        "",
+    ]
+    for c, label in cases:
+        s = sweeps[c]
+        spec = ([f"{label}: method"], [([METHOD_LABELS[m]], m, c) for m in methods])
+        out += vertex_table(s, spec) + [""]
+    return out
+
+
+def fig4b_section(title: str, sweep: Sweep, command: str) -> list[str]:
+    """Areas with and without the DSP scaler at each nominal T_dsp, vertices, shortest DSP."""
+    out = [f"## {title}", "", f"- {provenance(sweep)}", ""]
+    out += [
+        f"Push at SSP 5 (left support) with 30 % of the SSP left, 0.2 s, {setting_text(sweep)}. "
+        f"Areas in (N s)^2. Printed with its plot `results/{sweep.stem}.png` by "
+        f"`{command} --figure 4b --out results/{sweep.stem}`.",
+        "",
+    ]
+    cases = sorted(sweep.cases, key=lambda c: -sweep.t_dsp[c])
+    longest = sweep.areas[("proposed", cases[0])]
+    rows = []
+    for c in cases:
+        t = sweep.t_dsp[c]
+        off, on = sweep.areas[("proposed", c)], sweep.areas[("proposed_dsp", c)]
+        versus = "" if c == cases[0] else pct(off, longest)
+        paper_vs = PAPER_VS_LONGEST.get(t, "")
+        rows.append(
+            [
+                f"{t:g} s",
+                f"{off:.0f}",
+                f"{on:.0f}",
+                f"{pct(on, off)} ({PAPER_SCALER_GAIN.get(t, 'n/a')})",
+                f"{versus} ({paper_vs})" if versus else "",
+            ]
+        )
+    header = [
+        "nominal T_dsp",
+        "without the scaler",
+        "with the scaler",
+        "scaler gain (paper)",
+        f"without, vs {sweep.t_dsp[cases[0]]:g} s without (paper)",
+    ]
+    out += table(header, rows) + ["", "Vertices [N s]:", ""]
+    spec_rows = [
+        ([f"{sweep.t_dsp[c]:g} s", on_off], m, c)
+        for c in cases
+        for m, on_off in (("proposed", "off"), ("proposed_dsp", "on"))
+    ]
+    out += vertex_table(sweep, (["nominal T_dsp", "scaler"], spec_rows))
+    out += [
+        "",
+        "The shortest DSP the scaler commanded [s] in the trial at each vertex (CSV column "
+        "`min_dsp_time`):",
+        "",
+    ]
+    rows = []
+    for c in cases:
+        cells = []
+        for d in sweep.directions:
+            row = sweep.vertices[("proposed_dsp", c, d)].row
+            cells.append("" if row is None else f"{float(row['min_dsp_time']):.3f}")
+        rows.append([f"{sweep.t_dsp[c]:g} s"] + cells)
+    out += table(["nominal T_dsp"] + [f"{d:g}" for d in sweep.directions], rows)
+    return out + [""]
+
+
+def committed(results_dir: Path, pattern: str) -> dict:
+    """{stem: Sweep} of the trial CSVs in ``results_dir`` matching ``pattern`` (not the
+    polygons)."""
+    paths = sorted(p for p in results_dir.glob(pattern) if not p.stem.endswith("_polygons"))
+    return {p.stem: read_sweep(p) for p in paths}
+
+
+def backend_sections(results_dir: Path, prefix: str, title: str, command: str) -> list[str]:
+    sweeps = committed(results_dir, f"{prefix}*.csv")
+    out = []
+    grid3 = {
+        c: sweeps[f"{prefix}3b_full_{c}"]
+        for c, _ in FIG3B_CASES
+        if f"{prefix}3b_full_{c}" in sweeps
+    }
+    if grid3:
+        out += fig3b_section(f"{title}: Fig. 3(b), the paper's grid", grid3, command)
+    if f"{prefix}4b_full" in sweeps:
+        out += fig4b_section(
+            f"{title}: Fig. 4(b), the paper's grid", sweeps[f"{prefix}4b_full"], command
+        )
+    return out
+
+
+def render(results_dir: Path = RESULTS) -> str:
+    """The text of docs/results.md for the sweeps in ``results_dir``."""
+    out = [
+        "# Results",
+        "",
+        "<!-- generated by scripts/make_results_md.py from results/*.csv: do not edit -->",
+        "",
+        "Disturbance polygons (paper Sec. VI-B, Fig. 3(b) and 4(b)) from the sweeps committed "
+        "in `results/`. This file is written by `.venv/bin/python scripts/make_results_md.py`; "
+        "`tests/test_docs.py` fails when it differs from what the script prints, so no figure "
+        "here can drift from the CSVs. How the vertices, areas and survival are defined: "
+        "[decisions.md](decisions.md#disturbance-polygons).",
+        "",
+        f"The whole-body trials come from commit {SOURCE_COMMIT} (code fingerprint "
+        f"{SOURCE_FINGERPRINT} in their `fingerprint` column). A sweep replays only rows whose "
+        "fingerprint matches the current code, so on later code the commands below simulate "
+        "the trials again (hours on 2 cores) instead of replaying them.",
+        "",
+    ]
+    out += backend_sections(results_dir, "dp_wholebody_", "Whole body", WHOLEBODY_COMMAND)
+    lipm = backend_sections(results_dir, "dp_lipm_", "LIPM", LIPM_COMMAND)
+    if lipm:
+        out += lipm
+    else:
+        out += [
+            "## LIPM",
+            "",
+            "The LIPM grids are not committed. These commands run them (25-40 min and "
+            "570-720 trials each on 2 cores) and write the CSVs this script reads:",
+            "",
+            "```bash",
+            *[
+                f"{LIPM_COMMAND} --cases {c} --out results/dp_lipm_3b_full_{c}"
+                for c, _ in FIG3B_CASES
+            ],
+            f"{LIPM_COMMAND} --figure 4b --out results/dp_lipm_4b_full",
+            "```",
+            "",
+        ]
+    return "\n".join(out).rstrip() + "\n"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--check", action="store_true", help="exit 1 if docs/results.md is stale")
+    args = p.parse_args(argv)
+    text = render()
+    if args.check:
+        current = OUTPUT.read_text() if OUTPUT.is_file() else ""
+        if current != text:
+            print(f"{OUTPUT} is stale: run scripts/make_results_md.py", file=sys.stderr)
+            return 1
+        return 0
+    OUTPUT.parent.mkdir(parents=True, exist_ok=True)
+    OUTPUT.write_text(text)
+    print(f"wrote {OUTPUT.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
