@@ -22,9 +22,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from diagrams.disturbance_polygon import SweepCase
-from diagrams.sweep_backends import LipmBackend, SyntheticBackend
-from diagrams.sweep_runner import SweepSpec, run_sweep
+from sweeps.backends import LipmBackend, SyntheticBackend
+from sweeps.disturbance_polygon import SweepCase, SweepSpec
+from sweeps.runner import run_sweep
 
 CASE = SweepCase(name="p70", fraction_left=0.7)
 

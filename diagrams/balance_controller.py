@@ -1,7 +1,7 @@
 """The balance-controller block of each comparison method (issue 5, paper Sec. VI-B).
 
 One table, ``METHOD_CONTROLLERS``, maps a method name (the keys of
-``diagrams.sweep_backends.METHOD_SWITCHES``) to the block that turns the measured state and the
+``sweeps.backends.METHOD_SWITCHES``) to the block that turns the measured state and the
 pattern generator's horizon into P_0, dF_1 and the end-of-step CP: the CP-MPC of eq. (6)
 (``systems/cp_mpc.py``), the instantaneous CP feedback of [15] (``systems/cp_feedback.py``) or
 the ZMP-tracking MPC of [21] (``systems/zmp_mpc.py``). The LIPM and the whole-body diagrams
@@ -12,7 +12,7 @@ from systems.cp_feedback import CpFeedbackController
 from systems.cp_mpc import CpMpcController
 from systems.zmp_mpc import ZmpMpcController
 
-# method -> balance-controller block (the method names of diagrams.sweep_backends)
+# method -> balance-controller block (the method names of sweeps.backends)
 METHOD_CONTROLLERS = {
     "proposed": "cp_mpc",  # CP-MPC with dF + stepping 500:1:1000 (DSP scaler off)
     "proposed_dsp": "cp_mpc",  # the same with the DSP scaler

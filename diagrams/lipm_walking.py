@@ -16,7 +16,7 @@ controller block, named ``cp_mpc`` in every variant (``diagrams.balance_controll
 eq. (6) (``systems/cp_mpc.py``), the instantaneous CP feedback of [15]
 (``systems/cp_feedback.py``) or the ZMP-tracking MPC of [21] (``systems/zmp_mpc.py``). The
 switches of each method (dF on/off, stepping weights and nominal source, DSP scaler) live in
-the sub-configs and are set together with ``method`` by ``diagrams.sweep_backends.apply_method``
+the sub-configs and are set together with ``method`` by ``sweeps.backends.apply_method``
 (one table, one shared parameter set); the diagram does not override them, so a YAML or a
 script can still flip a single switch.
 """

@@ -72,7 +72,7 @@ class WalkingScenario(Scenario):
 
     name: str = "walk_in_place"
     # controller variant, a key of diagrams.balance_controller.METHOD_CONTROLLERS; its
-    # switches (dF, stepping weights, DSP scaler) are set by diagrams.sweep_backends.apply_method
+    # switches (dF, stepping weights, DSP scaler) are set by sweeps.backends.apply_method
     method: str = "proposed"
     gait: GaitParams = field(default_factory=GaitParams)
     pattern: PatternGeneratorParams = field(default_factory=PatternGeneratorParams)

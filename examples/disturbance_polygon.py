@@ -18,9 +18,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from diagrams.disturbance_polygon import PAPER_CASES, PAPER_DIRECTIONS_DEG, SweepCase
-from diagrams.sweep_backends import METHODS, LipmBackend, SyntheticBackend
-from diagrams.sweep_runner import SweepSpec, run_sweep
+from sweeps.backends import METHODS, LipmBackend, SyntheticBackend
+from sweeps.disturbance_polygon import PAPER_CASES, PAPER_DIRECTIONS_DEG, SweepCase, SweepSpec
+from sweeps.runner import run_sweep
 
 DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "dp_lipm.yaml"
 # The paper's four methods of Fig. 3(b) and the "no stepping" floor.
@@ -109,7 +109,7 @@ def main(argv=None) -> int:
     elif args.backend == "synthetic":
         backend = SyntheticBackend(delay=args.synthetic_delay)
     else:  # whole body: WalkingScenario defaults unless --scenario names a walking YAML
-        from diagrams.sweep_wholebody import WholeBodyBackend
+        from sweeps.wholebody import WholeBodyBackend
 
         path = None if args.scenario == DEFAULT_SCENARIO else str(args.scenario)
         backend = WholeBodyBackend(scenario_path=path)

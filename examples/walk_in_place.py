@@ -13,9 +13,9 @@ controller and stepping switches, as the disturbance-polygon sweep sets them).
 import argparse
 from pathlib import Path
 
-from diagrams.sweep_backends import METHODS, apply_method
 from diagrams.walking_report import run_walking
 from diagrams.walking_scenario import load_walking_scenario
+from sweeps.backends import METHODS, apply_method
 
 DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "walk_in_place.yaml"
 

@@ -6,18 +6,18 @@ import random
 import numpy as np
 import pytest
 
-from diagrams.disturbance_polygon import (
+from sweeps.disturbance_polygon import (
     STATUS_AT_UPPER_BOUND,
     STATUS_BELOW_LOWEST,
     STATUS_BRACKETED,
     BisectionSearch,
     SweepCase,
     bisect_threshold,
-    plot_disturbance_polygons,
     polygon_area,
     polygon_vertices,
     push_force_components,
 )
+from sweeps.plots import plot_disturbance_polygons
 
 
 @pytest.mark.parametrize("threshold", [5.0, 5.4, 37.3, 80.0, 149.2])

@@ -12,7 +12,7 @@ from diagrams.lipm_walking import (
     make_lipm_walking_diagram,
     simulate_lipm,
 )
-from diagrams.sweep_backends import (
+from sweeps.backends import (
     KHADIV_STEPPING_WEIGHTS,
     METHODS,
     OUR_STEPPING_WEIGHTS,

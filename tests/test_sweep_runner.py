@@ -7,15 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from diagrams import sweep_runner
-from diagrams.disturbance_polygon import SweepCase, polygon_area
-from diagrams.sweep_backends import (
+from sweeps import csv_cache
+from sweeps.backends import (
     KHADIV_STEPPING_WEIGHTS,
     LipmBackend,
     SyntheticBackend,
     apply_method,
 )
-from diagrams.sweep_runner import SweepSpec, read_results, run_sweep
+from sweeps.csv_cache import read_results
+from sweeps.disturbance_polygon import SweepCase, SweepSpec, polygon_area
+from sweeps.runner import run_sweep
 
 CASES = (SweepCase(name="p70", fraction_left=0.7), SweepCase(name="p30", fraction_left=0.3))
 SPEC = SweepSpec(
@@ -109,7 +110,7 @@ def test_rows_of_other_code_or_configuration_are_not_replayed(tmp_path, monkeypa
     )
     assert other.trials_replayed == 0 and other.rows_stale == n and other.trials_run > 0
     # other code: the same configuration, but code_version changed
-    monkeypatch.setattr(sweep_runner, "code_version", lambda: "edited")
+    monkeypatch.setattr(csv_cache, "code_version", lambda: "edited")
     again = run_sweep(SyntheticBackend(), spec, csv_path=path, executor="serial", progress=False)
     assert again.trials_replayed == 0 and again.trials_run == n
     assert _results(again) == _results(first)
@@ -119,18 +120,18 @@ def test_code_version_changes_with_a_code_file_and_not_with_others(tmp_path, mon
     (tmp_path / "systems").mkdir()
     (tmp_path / "systems" / "block.py").write_text("GAIN = 1.0\n")
     (tmp_path / "systems" / "notes.txt").write_text("not code\n")
-    monkeypatch.setattr(sweep_runner, "_PROJECT_ROOT", tmp_path)
+    monkeypatch.setattr(csv_cache, "_PROJECT_ROOT", tmp_path)
 
     def version():
-        sweep_runner.code_version.cache_clear()
-        return sweep_runner.code_version()
+        csv_cache.code_version.cache_clear()
+        return csv_cache.code_version()
 
     v0 = version()
     (tmp_path / "systems" / "notes.txt").write_text("edited\n")
     assert version() == v0
     (tmp_path / "systems" / "block.py").write_text("GAIN = 2.0\n")
     assert version() != v0
-    sweep_runner.code_version.cache_clear()
+    csv_cache.code_version.cache_clear()
 
 
 def test_process_pool_gives_the_serial_results(tmp_path):
@@ -270,8 +271,8 @@ def test_example_cli_writes_csvs_and_plot(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_wholebody_trials_branched_from_snapshot_equal_full_simulation():
-    from diagrams.sweep_wholebody import WholeBodyBackend
     from diagrams.walking_scenario import WalkingScenario
+    from sweeps.wholebody import WholeBodyBackend
 
     scenario = WalkingScenario()
     scenario.gait.n_steps = 2  # push in SSP 1 (left support): a short prepare

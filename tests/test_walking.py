@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 import models
-from diagrams.sweep_backends import apply_method
 from diagrams.walking import build_walking_simulation, simulate_walking
 from diagrams.walking_report import _phase_intervals, measured_feet, summarise
 from diagrams.walking_scenario import WalkingScenario, load_walking_scenario
+from sweeps.backends import apply_method
 from systems.cp_feedback import CpFeedbackController
 from systems.zmp_mpc import ZmpMpcController
 

@@ -1,6 +1,6 @@
 # LIPM walk in place for the disturbance-polygon sweep (examples/disturbance_polygon.py).
 # One set of shared parameters for every method: the method only flips switches
-# (diagrams/sweep_backends.py METHOD_SWITCHES); the sweep adds the push itself.
+# (sweeps/backends.py METHOD_SWITCHES); the sweep adds the push itself.
 # Units: SI (m, s, N). Every other field keeps the default of its block (systems/*.py).
 gait:
   n_steps: 14        # SSPs; SSP 1 is left support, the push is in SSP 5 (left support)

@@ -1,4 +1,4 @@
-"""Simulator backends of the disturbance-polygon sweep (interface: diagrams.sweep_runner).
+"""Simulator backends of the disturbance-polygon sweep (interface: sweeps.runner).
 
 - :class:`LipmBackend`: the LIPM walking diagram of ``diagrams.lipm_walking`` (issue 3). The
   walk of a (method, case) is simulated once up to the push start and the Drake context is
@@ -34,8 +34,8 @@ import hashlib
 import math
 from dataclasses import dataclass
 
-from diagrams.disturbance_polygon import SweepCase
-from diagrams.sweep_runner import SimulatorBackend, TrialResult
+from sweeps.disturbance_polygon import SweepCase
+from sweeps.runner import SimulatorBackend, TrialResult
 from systems.push import Push
 
 OUR_STEPPING_WEIGHTS = (500.0, 1.0, 1000.0)  # w_F : w_tau : w_b of the paper's stepping QP

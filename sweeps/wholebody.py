@@ -1,6 +1,6 @@
-"""Whole-body backend of the disturbance-polygon sweep (interface: diagrams.sweep_runner).
+"""Whole-body backend of the disturbance-polygon sweep (interface: sweeps.runner).
 
-Branching as in :class:`diagrams.sweep_backends.LipmBackend`, on the closed loop of
+Branching as in :class:`sweeps.backends.LipmBackend`, on the closed loop of
 ``diagrams.walking`` (issue 4): ``prepare_case`` builds the walking diagram with a zero
 placeholder push, starts it standing (as ``simulate_walking`` does) and simulates to the push
 start with the fall detector watching; the root context is cloned there. ``run_trial_from``
@@ -36,9 +36,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from diagrams.disturbance_polygon import SweepCase
-from diagrams.sweep_backends import ScenarioBackend, apply_case, apply_method
-from diagrams.sweep_runner import TrialResult
+from sweeps.backends import ScenarioBackend, apply_case, apply_method
+from sweeps.disturbance_polygon import SweepCase
+from sweeps.runner import TrialResult
 
 
 def set_pushes(push_system, pushes) -> None:

@@ -1,6 +1,6 @@
 """Disturbance-polygon sweeps: trials in parallel, results in a CSV, resume after a stop.
 
-A sweep is one :class:`~diagrams.disturbance_polygon.BisectionSearch` per (method, case,
+A sweep is one :class:`~sweeps.disturbance_polygon.BisectionSearch` per (method, case,
 direction). Each search is sequential (the next impulse depends on the last outcome); the
 searches run side by side, one trial in flight per search, on
 
@@ -12,13 +12,10 @@ searches run side by side, one trial in flight per search, on
 
 Every finished trial is appended to the CSV at once (and flushed). On start the CSV is read
 and its rows are replayed into the searches, so an interrupted sweep resumes where it stopped
-and runs only the missing trials. Each row carries a ``fingerprint``: a hash of the backend's
-configuration (``result_fingerprint()``: its scenario) and of the project's code (every
-``.py`` of systems/, diagrams/, models/ and the robot model files, :func:`code_version`). Only
-rows with the current fingerprint are replayed, so after a change of code or scenario the
-trials are run again (the stale rows stay in the file, and are counted in the outcome). A
-tqdm bar shows trials done, the upper bound on the total (it shrinks as searches end early)
-and the ETA.
+and runs only the missing trials. Only rows with the fingerprint of the current
+configuration and code are replayed (:mod:`sweeps.csv_cache`); the stale rows stay in the
+file and are counted in the outcome. A tqdm bar shows trials done, the upper bound on the
+total (it shrinks as searches end early) and the ETA.
 
 Trials come from a *simulator backend* (:class:`SimulatorBackend`): ``prepare_case(method,
 case) -> snapshot`` simulates the walk up to the push once, ``run_trial_from(snapshot,
@@ -30,39 +27,23 @@ direction_deg, impulse) -> TrialResult`` branches one trial from it. Backends ar
 from __future__ import annotations
 
 import concurrent.futures
-import csv
-import functools
-import hashlib
 import sys
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from pathlib import Path
 
-from diagrams.disturbance_polygon import (
-    BisectionSearch,
-    SweepCase,
-    SweepOutcome,
-    SweepSpec,
-    impulse_key,
+from sweeps.csv_cache import (
+    BASE_FIELDS,
+    CsvSink,
+    case_columns,
+    read_results,
+    row_key,
+    sweep_fingerprint,
 )
+from sweeps.disturbance_polygon import BisectionSearch, SweepCase, SweepOutcome, SweepSpec
 from systems.validation import require_choice, require_positive
 
 EXECUTORS = ("process", "dask", "serial")
-BASE_FIELDS = (
-    "backend",
-    "fingerprint",
-    "method",
-    "case",
-    "ssp_index",
-    "fraction_left",
-    "t_dsp",
-    "direction_deg",
-    "impulse_Ns",
-    "force_N",
-    "survived",
-    "wall_s",
-)
 
 
 @dataclass
@@ -127,27 +108,6 @@ class SimulatorBackend(ABC):
 
 
 _WORKER_BACKENDS: dict[str, SimulatorBackend] = {}
-_PROJECT_ROOT = Path(__file__).resolve().parents[1]
-_CODE_DIRS = ("systems", "diagrams", "models")
-_CODE_SUFFIXES = (".py", ".urdf", ".sdf", ".yaml")
-
-
-@functools.lru_cache(maxsize=1)
-def code_version() -> str:
-    """sha1 of every code and model file under systems/, diagrams/, models/ (sorted by path)."""
-    h = hashlib.sha1()
-    for d in _CODE_DIRS:
-        for path in sorted((_PROJECT_ROOT / d).rglob("*")):
-            if path.suffix in _CODE_SUFFIXES and path.is_file():
-                h.update(str(path.relative_to(_PROJECT_ROOT)).encode())
-                h.update(path.read_bytes())
-    return h.hexdigest()
-
-
-def sweep_fingerprint(backend: SimulatorBackend) -> str:
-    """The CSV rows' fingerprint: configuration and code (16 hex digits)."""
-    text = backend.result_fingerprint() + "|" + code_version()
-    return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
 def _trial_task(backend: SimulatorBackend, method, case, direction_deg, impulse):
@@ -156,96 +116,6 @@ def _trial_task(backend: SimulatorBackend, method, case, direction_deg, impulse)
     t0 = time.perf_counter()
     result = local.run_trial(method, case, direction_deg, impulse)
     return result, time.perf_counter() - t0
-
-
-def _case_columns(case: SweepCase) -> dict:
-    t_dsp = "" if case.t_dsp is None else repr(float(case.t_dsp))
-    return {
-        "case": case.name,
-        "ssp_index": str(int(case.ssp_index)),
-        "fraction_left": repr(float(case.fraction_left)),
-        "t_dsp": t_dsp,
-    }
-
-
-def _row_key(backend_name, method, case_cols: dict, direction, impulse) -> tuple:
-    t_dsp = case_cols["t_dsp"]
-    return (
-        backend_name,
-        method,
-        case_cols["case"],
-        int(case_cols["ssp_index"]),
-        round(float(case_cols["fraction_left"]), 9),
-        None if t_dsp in ("", None) else round(float(t_dsp), 9),
-        impulse_key(direction),
-        impulse_key(impulse),
-    )
-
-
-def read_results(csv_path, fingerprint: str | None = None, stale: list | None = None):
-    """Stored outcomes of a CSV: key (backend, method, case..., direction, impulse) -> survived.
-    With ``fingerprint``, rows of another fingerprint are skipped (appended to ``stale``)."""
-    path = Path(csv_path)
-    known: dict[tuple, bool] = {}
-    if not path.is_file() or path.stat().st_size == 0:
-        return known
-    with path.open(newline="") as f:
-        for row in csv.DictReader(f):
-            if None in row.values() or row["survived"] not in ("0", "1"):
-                continue  # a row cut short by a kill: the trial is run again
-            if fingerprint is not None and row.get("fingerprint") != fingerprint:
-                if stale is not None:
-                    stale.append(row)
-                continue  # other code or configuration: run again
-            try:
-                key = _row_key(
-                    row["backend"],
-                    row["method"],
-                    row,
-                    float(row["direction_deg"]),
-                    float(row["impulse_Ns"]),
-                )
-                known[key] = row["survived"] == "1"
-            except (KeyError, TypeError, ValueError):
-                continue  # a row cut short by a kill: the trial is run again
-    return known
-
-
-class _CsvSink:
-    """Appends one row per trial and flushes; keeps an existing file's header."""
-
-    def __init__(self, path, fields):
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        exists = self.path.is_file() and self.path.stat().st_size > 0
-        if exists:
-            with self.path.open(newline="") as f:
-                header = next(csv.reader(f), None)
-            if header is None or not set(fields) <= set(header):  # an older layout
-                old = self.path.with_suffix(f".old-{int(time.time())}.csv")
-                self.path.rename(old)
-                print(f"{self.path}: other columns, moved to {old}", file=sys.stderr)
-                exists = False
-            else:
-                fields = header
-        if exists:
-            with self.path.open("rb") as f:  # a row cut short by a kill: end it
-                f.seek(-1, 2)
-                needs_newline = f.read(1) not in (b"\n", b"\r")
-        self._file = self.path.open("a", newline="")
-        if exists and needs_newline:
-            self._file.write("\n")
-        self._writer = csv.DictWriter(self._file, fieldnames=list(fields), extrasaction="ignore")
-        if not exists:
-            self._writer.writeheader()
-            self._file.flush()
-
-    def write(self, row: dict) -> None:
-        self._writer.writerow(row)
-        self._file.flush()
-
-    def close(self) -> None:
-        self._file.close()
 
 
 def _make_executor(executor, workers, dask_address, dask_processes):
@@ -335,7 +205,7 @@ def run_sweep(
 
     def key_of(search_key, impulse):
         method, case, d = search_key
-        return _row_key(backend.name, method, _case_columns(case), d, impulse)
+        return row_key(backend.name, method, case_columns(case), d, impulse)
 
     for skey, s in searches.items():  # replay stored outcomes
         while (q := s.next_query()) is not None and key_of(skey, q) in known:
@@ -346,7 +216,7 @@ def run_sweep(
         return sum(s.max_trials - len(s.history) for s in searches.values() if not s.done)
 
     fields = list(BASE_FIELDS) + [f for f in backend.summary_fields if f not in BASE_FIELDS]
-    sink = _CsvSink(csv_path, fields)
+    sink = CsvSink(csv_path, fields)
     bar = tqdm(
         total=remaining_bound(),
         desc="DP trials",
@@ -363,7 +233,7 @@ def run_sweep(
         method, case, d = skey
         force = impulse / backend.push_duration
         row = {"backend": backend.name, "fingerprint": fingerprint, "method": method}
-        row.update(_case_columns(case))
+        row.update(case_columns(case))
         row.update(
             direction_deg=repr(float(d)),
             impulse_Ns=repr(float(impulse)),

@@ -15,18 +15,17 @@ This module holds what does not depend on how trials are run:
   the highest survived) end the search with an explicit status.
 - :func:`bisect_threshold`: the same, driven by a survival function (for direct use).
 - :func:`polygon_vertices`, :func:`polygon_area`: vertices and shoelace area.
-- :func:`plot_disturbance_polygons`: polar plot in the paper's style (one panel per case,
-  the methods overlaid), written to PNG.
 - :class:`SweepSpec` (methods x cases x directions, bracket, tolerance) and
   :class:`SweepOutcome` (the searches of a sweep: polygons, areas, CSV of vertices, plot).
 
-Execution (process pool, Dask, CSV with resume, progress bar) is in
-:mod:`diagrams.sweep_runner`; the simulator backends are in :mod:`diagrams.sweep_backends`.
+The plot is :func:`sweeps.plots.plot_disturbance_polygons`. Execution (process pool, Dask,
+progress bar) is in :mod:`sweeps.runner`, the CSV cache with resume in :mod:`sweeps.csv_cache`,
+the simulator backends in :mod:`sweeps.backends` and :mod:`sweeps.wholebody`.
 """
 
 import csv
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -206,49 +205,6 @@ def polygon_area(directions_deg: Sequence[float], radii: Sequence[float]) -> flo
     return float(0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
 
 
-def plot_disturbance_polygons(
-    polygons: Mapping[str, Mapping[str, tuple[Sequence[float], Sequence[float]]]],
-    path,
-    *,
-    title: str = "Disturbance polygons (max survived impulse, N s)",
-) -> None:
-    """Polar plot in the paper's style: one panel per case, the methods overlaid.
-
-    ``polygons[case][method] = (directions_deg, max_impulses)``. The angle is the push
-    direction of the paper (90 deg = +x, up in the panel; 0 deg = -y, to the right), so the
-    panel is the robot seen from above, facing up.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    cases = list(polygons)
-    if not cases:
-        raise ValueError("plot: no polygons to draw")
-    fig, axes = plt.subplots(
-        1, len(cases), subplot_kw={"projection": "polar"}, figsize=(4.6 * len(cases), 4.8)
-    )
-    axes = np.atleast_1d(axes)
-    for ax, case in zip(axes, cases, strict=True):
-        for method, (dirs, radii) in polygons[case].items():
-            dirs = np.asarray(dirs, dtype=float)
-            radii = np.asarray(radii, dtype=float)
-            order = np.argsort(np.mod(dirs, 360.0))
-            th = np.radians(np.append(dirs[order], dirs[order][0]))
-            rr = np.append(radii[order], radii[order][0])
-            area = polygon_area(dirs, radii)
-            ax.plot(th, rr, marker="o", ms=3, lw=1.5, label=f"{method}: area {area:.0f}")
-        ax.set_thetagrids(range(0, 360, 30))
-        ax.set_rlabel_position(75.0)
-        ax.set_title(case, pad=18)
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), fontsize=8)
-    fig.suptitle(f"{title}; areas in (N s)^2")
-    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.94))
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-
-
 @dataclass(frozen=True)
 class SweepSpec:
     """What to sweep: methods x cases x directions, each a bisection on the impulse."""
@@ -325,4 +281,6 @@ class SweepOutcome:
                 w.writerow([method, case.name, d, res, s.status or "unfinished", area])
 
     def plot(self, path) -> None:
+        from sweeps.plots import plot_disturbance_polygons
+
         plot_disturbance_polygons(self.polygons(), path)
