@@ -1,14 +1,15 @@
 """Simulator backends of the disturbance-polygon sweep (interface: sweeps.runner).
 
-- :class:`LipmBackend`: the LIPM walking diagram of ``diagrams.lipm_walking`` (issue 3). The
-  walk of a (method, case) is simulated once up to the push start and the Drake context is
-  cloned there (``Context.Clone``); each trial builds the same diagram with its push, copies
-  the snapshot into the fresh context (``SetTimeStateAndParametersFrom``) and simulates from
-  the push to the end of the walk (initialization events suppressed: they already ran).
+- :class:`LipmBackend`: the LIPM walking diagram of ``diagrams.lipm_walking``. The walk of a
+  (method, case) is built and simulated once up to the push start and the Drake context is
+  cloned there (``Context.Clone``); each trial clones that snapshot again, sets its push in
+  the clone (the ``push`` system's Context parameter, ``PushForce.set_pushes``) and simulates
+  the same diagram from the push to the end of the walk (initialization events suppressed:
+  they already ran).
 - :class:`SyntheticBackend`: a closed-form survival threshold per direction, for tests and
   benchmarks of the runner (optionally slow, or raising after k trials to mimic a kill).
 
-Methods (issue 5; ``apply_method`` maps a name to switches of the scenario tree, the shared
+Methods (``apply_method`` maps a name to switches of the scenario tree, the shared
 parameters are never tuned per method):
 
 - ``proposed``: CP-MPC with dF, stepping fed dF_1 and xi_T (500:1:1000), DSP scaler off
@@ -153,6 +154,7 @@ class LipmSnapshot:
     push_start: float  # [s]
     context: object  # Drake context (clone) at push_start, or None if fallen before
     fell_before_push: bool
+    diagram: object = None  # the walking diagram of ``context``; every trial reuses it
 
 
 class ScenarioBackend(SimulatorBackend):
@@ -219,16 +221,21 @@ class LipmBackend(ScenarioBackend):
         )
         self.scenario.validate()
 
-    def _simulator(self, scenario, summary: dict | None):
-        """(simulator, diagram, fell flag dict) with the LIPM fall monitor installed."""
+    @staticmethod
+    def _diagram(scenario):
+        from diagrams.lipm_walking import make_lipm_walking_diagram
+
+        return make_lipm_walking_diagram(scenario=scenario)
+
+    def _simulator(self, diagram, scenario, summary: dict | None, context=None):
+        """(simulator, fell flag dict) of ``diagram`` (on ``context`` if given, else a new
+        default context) with the LIPM fall monitor installed."""
         from pydrake.systems.analysis import Simulator
         from pydrake.systems.framework import EventStatus
 
-        from diagrams.lipm_walking import make_lipm_walking_diagram
         from systems.capture_point import cp_distance_outside
 
-        diagram = make_lipm_walking_diagram(scenario=scenario)
-        sim = Simulator(diagram)
+        sim = Simulator(diagram) if context is None else Simulator(diagram, context)
         gen = diagram.GetSubsystemByName("pattern_generator")
         lipm = diagram.GetSubsystemByName("lipm")
         dsp = diagram.GetSubsystemByName("dsp_scaler")
@@ -257,7 +264,7 @@ class LipmBackend(ScenarioBackend):
             return EventStatus.Succeeded()
 
         sim.set_monitor(monitor)
-        return sim, diagram, fall
+        return sim, fall
 
     @staticmethod
     def _set_initial_com(diagram, context) -> None:
@@ -279,7 +286,8 @@ class LipmBackend(ScenarioBackend):
             .resolved(lambda k: _ssp_start(scenario, k), scenario.gait.t_ssp)
             .start_time
         )
-        sim, diagram, fall = self._simulator(scenario, None)
+        diagram = self._diagram(scenario)
+        sim, fall = self._simulator(diagram, scenario, None)
         ctx = sim.get_mutable_context()
         self._set_initial_com(diagram, ctx)
         sim.Initialize()
@@ -291,6 +299,7 @@ class LipmBackend(ScenarioBackend):
             push_start=float(t_push),
             context=None if fell else ctx.Clone(),
             fell_before_push=fell,
+            diagram=diagram,
         )
 
     def _new_summary(self, t_push: float) -> dict:
@@ -312,9 +321,11 @@ class LipmBackend(ScenarioBackend):
             return TrialResult(survived=False, summary=summary)
         scenario = copy.deepcopy(snapshot.scenario)
         scenario.pushes = [self._push(snapshot.case, direction_deg, impulse)]
-        sim, diagram, fall = self._simulator(scenario, summary)
-        ctx = sim.get_mutable_context()
-        ctx.SetTimeStateAndParametersFrom(snapshot.context)
+        diagram = snapshot.diagram
+        ctx = snapshot.context.Clone()  # the branch: the snapshot with this trial's push
+        push = diagram.GetSubsystemByName("push")
+        push.set_pushes(push.GetMyMutableContextFromRoot(ctx), scenario.resolved_pushes())
+        sim, fall = self._simulator(diagram, scenario, summary, context=ctx)
         sim.Initialize(InitializeParams(suppress_initialization_events=True))
         sim.AdvanceTo(scenario.end_time())
         return self._finish(scenario, diagram, ctx, fall, summary)
@@ -334,7 +345,8 @@ class LipmBackend(ScenarioBackend):
         scenario.pushes = [self._push(case, direction_deg, impulse)]
         t_push = scenario.resolved_pushes()[0].start_time
         summary = self._new_summary(t_push)
-        sim, diagram, fall = self._simulator(scenario, summary)
+        diagram = self._diagram(scenario)
+        sim, fall = self._simulator(diagram, scenario, summary)
         ctx = sim.get_mutable_context()
         self._set_initial_com(diagram, ctx)
         sim.Initialize()

@@ -1,20 +1,20 @@
 """Whole-body backend of the disturbance-polygon sweep (interface: sweeps.runner).
 
 Branching as in :class:`sweeps.backends.LipmBackend`, on the closed loop of
-``diagrams.walking`` (issue 4): ``prepare_case`` builds the walking diagram with a zero
-placeholder push, starts it standing (as ``simulate_walking`` does) and simulates to the push
-start with the fall detector watching; the root context is cloned there. ``run_trial_from``
-REUSES that diagram (a second diagram cannot take the snapshot: the plant's sampled contact
-results carry GeometryIds of its own SceneGraph): it swaps the trial's push into the
-station's ``pelvis_push`` (:func:`set_pushes`), restores the snapshot
-(``SetTimeStateAndParametersFrom``), marks every cache entry out of date, suppresses the
-initialization events (they already ran) and simulates to ``scenario.end_time()`` (end of
-the walk + ``stand_after_walk``) with ``simulate_until_fall``. Survived = the fall detector
-(pelvis height, tilt, non-finite state, solver error) never fired and the CP ends within
+``diagrams.walking``: ``prepare_case`` builds the walking diagram with a zero placeholder
+push (it keeps the pelvis-push port connected), starts it standing (as ``simulate_walking``
+does) and simulates to the push start with the fall detector watching; the root context is
+cloned there. ``run_trial_from`` REUSES that diagram and simulator (a second diagram cannot
+take the snapshot: the plant's sampled contact results carry GeometryIds of its own
+SceneGraph): it clones the snapshot, sets the trial's push in the clone (the station's
+``pelvis_push`` Context parameter, ``PelvisPush.set_pushes``), hands the clone to the
+simulator, marks every cache entry out of date, suppresses the initialization events (they
+already ran) and simulates to ``scenario.end_time()`` (end of the walk +
+``stand_after_walk``) with ``simulate_until_fall``. Survived = the fall detector (pelvis
+height, tilt, non-finite state, solver error) never fired and the CP ends within
 ``final_cp_tolerance`` of the support region (``diagrams.walking.final_cp_check``, as
 ``simulate_walking``). The signal logs live in the Context outside its state, so each trial
-clears them after restoring the snapshot: its summary is of its own samples only (before,
-every trial after the first of a case also saw the earlier trials' samples).
+clears them in its clone: its summary is of its own samples only.
 
 The whole-body IK keeps its Newton warm start and its velocity history in the Python object,
 not in the context; the snapshot copies them too (``WholeBodyIkSystem.memory``) and every
@@ -41,20 +41,6 @@ from sweeps.disturbance_polygon import SweepCase
 from sweeps.runner import TrialResult
 
 
-def set_pushes(push_system, pushes) -> None:
-    """Replace the pushes of a ``PushForce`` / ``PelvisPush`` between trials.
-
-    Uses ``set_pushes`` when systems/push.py provides it; until then it writes the same
-    validated list that the constructor keeps. Callers restore the context afterwards (which
-    invalidates every cached force)."""
-    if hasattr(push_system, "set_pushes"):
-        push_system.set_pushes(pushes)
-        return
-    from systems.push import _checked_pushes
-
-    push_system._pushes = _checked_pushes(pushes)
-
-
 @dataclass
 class WholeBodySnapshot:
     """The whole-body walk of one (method, case) at the push start, in this process."""
@@ -64,7 +50,7 @@ class WholeBodySnapshot:
     push_start: float  # [s]
     context: object  # Drake root context (clone) at push_start, or None if fallen before
     fell_before_push: bool
-    sim: object = None  # WalkingSimulation the trials reuse (its pelvis push is replaced)
+    sim: object = None  # WalkingSimulation the trials reuse (each on its own context clone)
     simulator: object = None  # Simulator of ``sim``
     ik_memory: dict | None = None  # the IK's Python-side memory at push_start (see above)
 
@@ -117,7 +103,7 @@ class WholeBodyBackend(ScenarioBackend):
 
         scenario = self._scenario_for(method, case)
         # A zero push keeps the pelvis-push port connected (the station leaves it
-        # unconnected without pushes); each trial swaps in its own push.
+        # unconnected without pushes); each trial sets its own push in its context.
         scenario.pushes = [self._push(case, 0.0, 0.0)]
         t_push = scenario.resolved_pushes()[0].start_time
         sim, simulator = self._build(scenario)
@@ -168,14 +154,16 @@ class WholeBodyBackend(ScenarioBackend):
         scenario = copy.deepcopy(snapshot.scenario)
         scenario.pushes = [self._push(snapshot.case, direction_deg, impulse)]
         sim, simulator = snapshot.sim, snapshot.simulator
+        root = snapshot.context.Clone()  # the branch: the snapshot with this trial's push
         pelvis_push = sim.station.diagram.GetSubsystemByName("pelvis_push")
-        set_pushes(pelvis_push, scenario.resolved_pushes())
-        root = simulator.get_mutable_context()
-        root.SetTimeStateAndParametersFrom(snapshot.context)
-        root.SetAllCacheEntriesOutOfDate()  # the push changed outside the context
+        pelvis_push.set_pushes(
+            pelvis_push.GetMyMutableContextFromRoot(root), scenario.resolved_pushes()
+        )
+        simulator.reset_context(root)
+        root.SetAllCacheEntriesOutOfDate()  # the IK's memory is restored outside the context
         if snapshot.ik_memory is not None:
             sim.systems["whole_body_ik"].restore_memory(snapshot.ik_memory)
-        sim.clear_logs(root)  # the logs are not part of the restored state
+        sim.clear_logs(root)  # the clone holds the samples up to the push
         simulator.Initialize(InitializeParams(suppress_initialization_events=True))
         outcome = simulate_until_fall(
             simulator, fall_detector=sim.station.fall_detector, duration=scenario.end_time()

@@ -22,6 +22,12 @@ Blocks:
   ``force`` (3, world N) for plots and markers. The force acts at the pelvis body origin
   (the pelvis frame, where the IMU sits and where the paper's tool pushes), so it also
   applies a moment about the CoM; ``point_in_body`` moves the point of application.
+
+Both keep their pushes in the Context: an abstract parameter holding the list of resolved
+``Push`` (any number of pushes, each with its own timing; a cloned Context deep-copies it, so
+a branch owns its pushes). The constructor's pushes are the default value;
+``set_pushes(context, pushes)`` validates and replaces them in one Context, e.g. in a clone
+of a snapshot to branch a trial with another push.
 """
 
 import dataclasses
@@ -30,7 +36,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common.value import Value
+from pydrake.common.value import AbstractValue, Value
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
@@ -143,6 +149,31 @@ def _checked_pushes(pushes: Sequence[Push]) -> list[Push]:
     return out
 
 
+def require_pushes_during_walk(pushes: Sequence[Push], schedule, t_ssp_nominal: float, *, prefix):
+    """Raise ValueError naming the push field if a push names an SSP that the walk does not
+    have or starts at or after the walk's end (``schedule.end_time()`` [s], the end of the
+    final DSP): such a push would never act on the walk. ``schedule`` is the nominal
+    ``GaitSchedule`` (``n_steps``, ``ssp_start_time(k)``, ``end_time()``); every push must
+    have passed :meth:`Push.validate`."""
+    walk_end = float(schedule.end_time())
+    for i, push in enumerate(pushes):
+        name = f"{prefix}[{i}]"
+        if push.is_resolved:
+            start = float(push.start_time)
+            what = f"{name}.start_time = {start:g} s"
+        else:
+            if push.ssp_index > schedule.n_steps:
+                raise ValueError(
+                    f"{name}.ssp_index = {push.ssp_index}: the walk has SSPs 1 to "
+                    f"{schedule.n_steps}"
+                )
+            start = push.resolved(schedule.ssp_start_time, t_ssp_nominal).start_time
+            p_left = push.fraction_left
+            what = f"{name} (SSP {push.ssp_index}, fraction_left {p_left:g}) at {start:g} s"
+        if start >= walk_end:
+            raise ValueError(f"{what}: must start before the walk ends at {walk_end:g} s")
+
+
 def total_force(pushes: Sequence[Push], t: float) -> np.ndarray:
     """Sum of the world forces (3) [N] of ``pushes`` at time t [s]."""
     f = np.zeros(3)
@@ -151,23 +182,47 @@ def total_force(pushes: Sequence[Push], t: float) -> np.ndarray:
     return f
 
 
-class PushForce(LeafSystem):
-    """Output ``force`` (3, world N): the sum of the given (resolved) pushes at time t."""
+class _PushParameterSystem(LeafSystem):
+    """Base of the push blocks: the list of resolved pushes as an abstract parameter."""
 
     def __init__(self, *, pushes: Sequence[Push]):
         super().__init__()
-        self._pushes = _checked_pushes(pushes)
-        self.DeclareVectorOutputPort("force", 3, self._calc_force)
+        self._default_pushes = _checked_pushes(pushes)
+        self._pushes_index = self.DeclareAbstractParameter(
+            AbstractValue.Make(list(self._default_pushes))
+        )
 
     @property
     def pushes(self) -> list[Push]:
-        return list(self._pushes)
+        """The default pushes (the constructor's), those of a new Context."""
+        return list(self._default_pushes)
+
+    def get_pushes(self, context) -> list[Push]:
+        """Copies of the pushes in force in ``context`` (this system's context)."""
+        return [dataclasses.replace(push) for push in self._pushes_of(context)]
+
+    def set_pushes(self, context, pushes: Sequence[Push]) -> None:
+        """Validate ``pushes`` (each resolved, i.e. with a start time) and make them the
+        pushes of ``context`` (this system's context); the forces it caches go out of date."""
+        checked = _checked_pushes(pushes)
+        context.get_mutable_abstract_parameter(self._pushes_index).set_value(checked)
+
+    def _pushes_of(self, context) -> list[Push]:
+        return context.get_abstract_parameter(self._pushes_index).get_value()
+
+
+class PushForce(_PushParameterSystem):
+    """Output ``force`` (3, world N): the sum of the pushes (a Context parameter) at time t."""
+
+    def __init__(self, *, pushes: Sequence[Push]):
+        super().__init__(pushes=pushes)
+        self.DeclareVectorOutputPort("force", 3, self._calc_force)
 
     def _calc_force(self, context, output):
-        output.SetFromVector(total_force(self._pushes, context.get_time()))
+        output.SetFromVector(total_force(self._pushes_of(context), context.get_time()))
 
 
-class PelvisPush(LeafSystem):
+class PelvisPush(_PushParameterSystem):
     """The pushes as an externally applied spatial force on the pelvis body.
 
     Outputs: ``spatial_force`` (abstract list[ExternallyAppliedSpatialForce], one entry, at
@@ -184,8 +239,7 @@ class PelvisPush(LeafSystem):
         model_instance=None,
         point_in_body: Sequence[float] = (0.0, 0.0, 0.0),
     ):
-        super().__init__()
-        self._pushes = _checked_pushes(pushes)
+        super().__init__(pushes=pushes)
         if model_instance is None:
             body = plant.GetBodyByName(body_name)
         else:
@@ -200,18 +254,14 @@ class PelvisPush(LeafSystem):
         )
         self.DeclareVectorOutputPort("force", 3, self._calc_force)
 
-    @property
-    def pushes(self) -> list[Push]:
-        return list(self._pushes)
-
     def _calc_force(self, context, output):
-        output.SetFromVector(total_force(self._pushes, context.get_time()))
+        output.SetFromVector(total_force(self._pushes_of(context), context.get_time()))
 
     def _calc_spatial_force(self, context, output):
         applied = ExternallyAppliedSpatialForce()
         applied.body_index = self._body_index
         applied.p_BoBq_B = self._p_BoBq_B
         applied.F_Bq_W = SpatialForce(
-            tau=np.zeros(3), f=total_force(self._pushes, context.get_time())
+            tau=np.zeros(3), f=total_force(self._pushes_of(context), context.get_time())
         )
         output.set_value([applied])

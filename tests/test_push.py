@@ -77,6 +77,30 @@ def test_push_force_sums_several_pushes():
         PushForce(pushes=[Push(magnitude=1.0, ssp_index=1, fraction_left=0.5)])
 
 
+def test_pushes_are_a_context_parameter_set_per_context():
+    default = Push(magnitude=10.0, direction_deg=90.0, duration=0.2, start_time=0.0)
+    system = PushForce(pushes=[default])
+    context = system.CreateDefaultContext()
+    context.SetTime(0.1)
+    port = system.get_output_port()
+    np.testing.assert_allclose(port.Eval(context), [10.0, 0.0, 0.0], atol=1e-12)
+    branch = context.Clone()
+    other = Push(magnitude=4.0, direction_deg=0.0, duration=0.3, start_time=0.05)
+    system.set_pushes(branch, [other])
+    # the clone's force follows its own parameter (the cached output went out of date) ...
+    np.testing.assert_allclose(port.Eval(branch), [0.0, -4.0, 0.0], atol=1e-12)
+    assert system.get_pushes(branch) == [other]
+    # ... and the original context and the default keep the constructor's push
+    np.testing.assert_allclose(port.Eval(context), [10.0, 0.0, 0.0], atol=1e-12)
+    assert system.get_pushes(system.CreateDefaultContext()) == [default] == system.pushes
+    system.set_pushes(branch, [])
+    np.testing.assert_allclose(port.Eval(branch), np.zeros(3))
+    with pytest.raises(ValueError, match=r"pushes\[0\].*resolve"):
+        system.set_pushes(branch, [Push(magnitude=1.0, ssp_index=1, fraction_left=0.5)])
+    with pytest.raises(ValueError, match=r"pushes\[1\]\.duration"):
+        system.set_pushes(branch, [other, Push(magnitude=1.0, duration=0.0, start_time=0.0)])
+
+
 def _free_floating_tocabi(pushes):
     """TOCABI with gravity off and no ground, pushed on the pelvis; joints unactuated."""
     builder = DiagramBuilder()
@@ -130,3 +154,7 @@ def test_pelvis_push_output_is_on_the_pelvis():
     np.testing.assert_allclose(applied.F_Bq_W.translational(), [20.0, 0, 0], atol=1e-12)
     force = system.GetOutputPort("force").Eval(context)
     np.testing.assert_allclose(force, total_force([push], 0.1))
+    pulled = Push(magnitude=30.0, direction_deg=180.0, duration=0.2, start_time=0.0)
+    system.set_pushes(context, [pulled])  # the parameter, not a rebuilt system
+    (applied,) = system.GetOutputPort("spatial_force").Eval(context)
+    np.testing.assert_allclose(applied.F_Bq_W.translational(), [0, 30.0, 0], atol=1e-12)
