@@ -47,7 +47,7 @@ from systems.pattern_generator import (
     SupportGeometry,
     WalkingPatternGenerator,
 )
-from systems.push import Push, PushForce
+from systems.push import Push, PushForce, require_pushes_during_walk
 from systems.step_adjustment import SteppingController, SteppingParams
 from systems.validation import require_choice, require_in_range, require_positive
 from systems.zmp_mpc import ZmpMpcParams
@@ -97,6 +97,9 @@ class LipmScenario:
         self.lipm.validate(f"{prefix}.lipm")
         for i, push in enumerate(self.pushes):
             push.validate(f"{prefix}.pushes[{i}]")
+        require_pushes_during_walk(
+            self.pushes, plan_footsteps(self.gait), self.gait.t_ssp, prefix=f"{prefix}.pushes"
+        )
         if self.duration is not None:
             require_positive(f"{prefix}.duration", self.duration, unit="s")
         require_in_range(

@@ -38,7 +38,7 @@ from systems.cp_mpc import CpMpcParams
 from systems.dsp_scaler import DspScalerParams
 from systems.footstep_planner import GaitParams, plan_footsteps
 from systems.pattern_generator import PatternGeneratorParams, SupportGeometry
-from systems.push import Push
+from systems.push import Push, require_pushes_during_walk
 from systems.state_estimator import StateEstimatorParams
 from systems.step_adjustment import SteppingParams
 from systems.swing_foot import SwingFootParams
@@ -106,6 +106,9 @@ class WalkingScenario(Scenario):
         if self.lipm_height is not None:
             require_in_range(f"{prefix}.lipm_height", self.lipm_height, 0.5, 1.2, unit="m")
         require_nonnegative(f"{prefix}.stand_after_walk", self.stand_after_walk, unit="s")
+        require_pushes_during_walk(
+            self.pushes, plan_footsteps(self.gait), self.gait.t_ssp, prefix=f"{prefix}.pushes"
+        )
         require_choice(
             f"{prefix}.velocity_feedforward", self.velocity_feedforward, FEEDFORWARD_MODES
         )

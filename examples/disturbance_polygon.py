@@ -12,6 +12,8 @@ For each method, case (SSP 5, 70/50/30 % of the SSP left) and direction (paper c
 robot survives (no fall until the planned walk ends) is found by bisection. Writes
 <out>.csv (one row per trial; rerun the same command to resume an interrupted sweep),
 <out>_polygons.csv (vertices, status, area) and <out>.png (polar plot); prints the areas.
+Bad flags (a direction that is not a finite number or repeats, a bracket or count out of
+range, an unreachable Dask scheduler) stop it with one line before any trial.
 """
 
 import argparse
@@ -19,7 +21,13 @@ import sys
 from pathlib import Path
 
 from sweeps.backends import METHODS, LipmBackend, SyntheticBackend
-from sweeps.disturbance_polygon import PAPER_CASES, PAPER_DIRECTIONS_DEG, SweepCase, SweepSpec
+from sweeps.disturbance_polygon import (
+    PAPER_CASES,
+    PAPER_DIRECTIONS_DEG,
+    SweepCase,
+    SweepSpec,
+    check_directions,
+)
 from sweeps.runner import run_sweep
 
 DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "dp_lipm.yaml"
@@ -49,6 +57,25 @@ def figure_cases(figure: str):
     return ("proposed", "proposed_dsp"), cases
 
 
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer (>= 1), got {value}")
+    return value
+
+
+def direction_list(text: str) -> tuple[float, ...]:
+    """argparse type: comma list of distinct finite directions [deg]."""
+    try:
+        return check_directions("directions", [d.strip() for d in text.split(",")])
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error).removeprefix("directions: ")) from None
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--setting", choices=sorted(SETTINGS), default="quick")
@@ -62,11 +89,13 @@ def main(argv=None) -> int:
     )
     p.add_argument("--methods", help=f"comma list from {list(METHODS)}")
     p.add_argument("--cases", help="comma list of case names (e.g. p70,p30)")
-    p.add_argument("--directions", help="comma list of directions [deg]")
+    p.add_argument("--directions", type=direction_list, help="comma list of directions [deg]")
     p.add_argument("--tolerance", type=float, help="bisection tolerance [N s]")
     p.add_argument("--low", type=float, help="low end of the bracket [N s]")
     p.add_argument("--high", type=float, help="upper bound of the bracket [N s]")
-    p.add_argument("--workers", type=int, default=2, help="local processes or Dask workers")
+    p.add_argument(
+        "--workers", type=positive_int, default=2, help="local processes or Dask workers"
+    )
     p.add_argument(
         "--dask",
         nargs="?",
@@ -76,7 +105,9 @@ def main(argv=None) -> int:
         help="run on Dask: a scheduler address, or none for a LocalCluster",
     )
     p.add_argument("--serial", action="store_true", help="run trials in this process")
-    p.add_argument("--max-trials", type=int, default=None, help="stop after N new trials")
+    p.add_argument(
+        "--max-trials", type=positive_int, default=None, help="stop after N (>= 1) new trials"
+    )
     p.add_argument("--out", type=Path, default=None, help="output stem (default out/dp_...)")
     p.add_argument("--synthetic-delay", type=float, default=0.0, help="s per synthetic trial")
     p.add_argument("--no-progress", action="store_true")
@@ -93,9 +124,7 @@ def main(argv=None) -> int:
         if unknown:
             p.error(f"unknown case(s) {unknown}; known: {list(by_name)}")
         cases = tuple(by_name[c] for c in wanted)
-    directions = setting["directions"]
-    if args.directions:
-        directions = tuple(float(d) for d in args.directions.split(","))
+    directions = args.directions or setting["directions"]
     spec = SweepSpec(
         methods=methods,
         cases=cases,
@@ -104,6 +133,10 @@ def main(argv=None) -> int:
         impulse_high=args.high if args.high is not None else setting["high"],
         tolerance=args.tolerance if args.tolerance is not None else setting["tolerance"],
     )
+    try:
+        spec.validate()  # the bracket, tolerance and cases, before any backend or trial
+    except ValueError as error:
+        p.error(str(error))
     if args.backend == "lipm":
         backend = LipmBackend(scenario_path=str(args.scenario))
     elif args.backend == "synthetic":
@@ -116,16 +149,20 @@ def main(argv=None) -> int:
     out = args.out or Path("out") / f"dp_{args.backend}_{args.figure}_{args.setting}"
     out.parent.mkdir(parents=True, exist_ok=True)
     executor = "serial" if args.serial else ("dask" if args.dask is not None else "process")
-    outcome = run_sweep(
-        backend,
-        spec,
-        csv_path=out.with_suffix(".csv"),
-        executor=executor,
-        workers=args.workers,
-        dask_address=args.dask or None,
-        max_trials=args.max_trials,
-        progress=not args.no_progress,
-    )
+    try:
+        outcome = run_sweep(
+            backend,
+            spec,
+            csv_path=out.with_suffix(".csv"),
+            executor=executor,
+            workers=args.workers,
+            dask_address=args.dask or None,
+            max_trials=args.max_trials,
+            progress=not args.no_progress,
+        )
+    except ConnectionError as error:  # no Dask scheduler at the address
+        print(f"{p.prog}: error: --dask: {error}", file=sys.stderr)
+        return 2
     outcome.write_polygons_csv(out.parent / f"{out.name}_polygons.csv")
     print(
         f"{outcome.trials_run} trials run, {outcome.trials_replayed} replayed from "

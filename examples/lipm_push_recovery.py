@@ -2,14 +2,17 @@
 
 Fig. 3(a): 225 N in -x for 0.2 s at 70 % of SSP 5 (left support) left, proposed CP-MPC and
 stepping controller without the DSP scaler. Fig. 4(a): the same push at 30 % left, with and
-without the DSP scaler. Writes out/lipm_fig3a.png and out/lipm_fig4a.png and prints, per run,
-survived/fell and the shortest DSP.
+without the DSP scaler. Writes <out>/lipm_fig3a.png and <out>/lipm_fig4a.png and prints, per
+run, survived/fell and the shortest DSP.
 
-    .venv/bin/python examples/lipm_push_recovery.py
+    .venv/bin/python examples/lipm_push_recovery.py                  # both figures
+    .venv/bin/python examples/lipm_push_recovery.py --figure 4a --scenario my_4a.yaml --out o
 """
 
+import argparse
 import dataclasses
 import logging
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -22,6 +25,10 @@ from diagrams.lipm_walking import load_lipm_scenario, simulate_lipm  # noqa: E40
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE.parent / "out"
+SCENARIOS = {  # figure -> default LIPM scenario
+    "3a": HERE / "scenarios" / "lipm_fig3a.yaml",
+    "4a": HERE / "scenarios" / "lipm_fig4a.yaml",
+}
 
 
 def shortest_dsp(log) -> float:
@@ -55,9 +62,20 @@ def feet_axes(ax, log, push_window):
     ax2.legend(loc="lower right", fontsize=7)
 
 
+def push_window(push):
+    """(start, end) [s] of the push, or an empty span at t = 0 without a push."""
+    return (0.0, 0.0) if push is None else (push.start_time, push.start_time + push.duration)
+
+
+def push_text(push) -> str:
+    if push is None:
+        return "no push"
+    return f"{push.magnitude:g} N at {push.direction_deg:g} deg for {push.duration:g} s"
+
+
 def plot_fig3a(result, push, path):
     log, t = result.log, result.log["time"]
-    win = (push.start_time, push.start_time + push.duration)
+    win = push_window(push)
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     ax.plot(t, log["zmp_reference"][:, 0], label="p_x ref")
     ax.plot(t, log["desired_zmp"][:, 0], label="p_x desired (P_0)")
@@ -66,7 +84,7 @@ def plot_fig3a(result, push, path):
     ax.axvspan(*win, color="red", alpha=0.15)
     ax.set_ylabel("x [m]")
     ax.legend(fontsize=7, ncol=4)
-    ax.set_title("LIPM, Fig. 3(a): 225 N in -x for 0.2 s at 70 % of SSP 5 left (no DSP scaler)")
+    ax.set_title(f"LIPM, Fig. 3(a): {push_text(push)} (no DSP scaler)")
     feet_axes(bx, log, win)
     bx.set_xlabel("time [s]")
     bx.set_xlim(4.5, 10.0)
@@ -76,7 +94,7 @@ def plot_fig3a(result, push, path):
 
 
 def plot_fig4a(with_dsp, without_dsp, push, path):
-    win = (push.start_time, push.start_time + push.duration)
+    win = push_window(push)
     fig, axes = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
     log, t = with_dsp.log, with_dsp.log["time"]
     ax = axes[0]
@@ -85,7 +103,7 @@ def plot_fig4a(with_dsp, without_dsp, push, path):
     ax.plot(t, log["dsp_scale"][:, 0], label="scale s")
     ax.axvspan(*win, color="red", alpha=0.15)
     ax.legend(fontsize=7, ncol=3)
-    ax.set_title("LIPM, Fig. 4(a): 225 N in -x at 30 % of SSP 5 left, with the DSP scaler")
+    ax.set_title(f"LIPM, Fig. 4(a): {push_text(push)}, with the DSP scaler")
     bx = axes[1]
     bx.plot(t, log["gait_phase"][:, 0], label="SSP flag (with scaler)")
     bx.plot(t, log["dsp_time"][:, 0], label="T_dsp (with scaler)")
@@ -105,23 +123,54 @@ def plot_fig4a(with_dsp, without_dsp, push, path):
     plt.close(fig)
 
 
-def main():
-    logging.basicConfig(level=logging.ERROR)
-    OUT.mkdir(exist_ok=True)
-    fig3 = load_lipm_scenario(str(HERE / "scenarios" / "lipm_fig3a.yaml"))
-    r3 = simulate_lipm(fig3)
-    report("Fig. 3(a) 70 % left, no scaler", r3)
-    plot_fig3a(r3, fig3.resolved_pushes()[0], OUT / "lipm_fig3a.png")
+def first_push(scenario):
+    pushes = scenario.resolved_pushes()
+    return pushes[0] if pushes else None
 
-    fig4 = load_lipm_scenario(str(HERE / "scenarios" / "lipm_fig4a.yaml"))
-    r4 = simulate_lipm(fig4)
-    report("Fig. 4(a) 30 % left, scaler on", r4)
-    off = dataclasses.replace(fig4, dsp_scaler=dataclasses.replace(fig4.dsp_scaler, enabled=False))
-    r4off = simulate_lipm(off)
-    report("Fig. 4(a) 30 % left, scaler off", r4off)
-    plot_fig4a(r4, r4off, fig4.resolved_pushes()[0], OUT / "lipm_fig4a.png")
-    print(f"wrote {OUT / 'lipm_fig3a.png'} and {OUT / 'lipm_fig4a.png'}")
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument(
+        "--figure", choices=sorted(SCENARIOS), default=None, help="run one figure (default both)"
+    )
+    p.add_argument(
+        "--scenario",
+        type=Path,
+        default=None,
+        help="LIPM scenario YAML of the chosen --figure (default "
+        + ", ".join(f"{k}: scenarios/{v.name}" for k, v in SCENARIOS.items())
+        + ")",
+    )
+    p.add_argument("--out", type=Path, default=OUT, help="output directory (default out/)")
+    args = p.parse_args(argv)
+    if args.scenario is not None and args.figure is None:
+        p.error("--scenario needs --figure 3a or 4a (the figure the scenario is for)")
+    figures = [args.figure] if args.figure else sorted(SCENARIOS)
+    paths = {f: args.scenario if args.scenario is not None else SCENARIOS[f] for f in figures}
+    logging.basicConfig(level=logging.ERROR)
+    scenarios = {f: load_lipm_scenario(str(path)) for f, path in paths.items()}
+    args.out.mkdir(parents=True, exist_ok=True)
+    written = []
+    if "3a" in scenarios:
+        fig3 = scenarios["3a"]
+        r3 = simulate_lipm(fig3)
+        report("Fig. 3(a) 70 % left, no scaler", r3)
+        written.append(args.out / "lipm_fig3a.png")
+        plot_fig3a(r3, first_push(fig3), written[-1])
+    if "4a" in scenarios:
+        fig4 = scenarios["4a"]
+        r4 = simulate_lipm(fig4)
+        report("Fig. 4(a) 30 % left, scaler on", r4)
+        off = dataclasses.replace(
+            fig4, dsp_scaler=dataclasses.replace(fig4.dsp_scaler, enabled=False)
+        )
+        r4off = simulate_lipm(off)
+        report("Fig. 4(a) 30 % left, scaler off", r4off)
+        written.append(args.out / "lipm_fig4a.png")
+        plot_fig4a(r4, r4off, first_push(fig4), written[-1])
+    print("wrote " + " and ".join(str(w) for w in written))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

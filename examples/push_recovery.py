@@ -9,6 +9,8 @@ measured ZMP, planned and adjusted footsteps and the push arrow), .png (referenc
 ZMP, dF_x,1 and CP error; foot x with the optimised step time; SSP flag and T_dsp) and .npz
 (every logged signal), and prints whether the robot stayed up. --no-stepping runs the floor
 of the comparison: fixed footsteps, the MPC's ZMP only (no dF, no stepping QP, no DSP scaler).
+A scenario with ``pushes: []`` walks without a push (and says so); --force then has nothing
+to scale and is refused.
 """
 
 import argparse
@@ -32,6 +34,8 @@ def main(argv=None) -> int:
     if args.out is not None:
         scenario.output_dir = str(args.out)
     if args.force is not None:
+        if not scenario.pushes:
+            parser.error(f"--force: {args.scenario} has no push to scale (pushes: [])")
         for push in scenario.pushes:
             push.magnitude = args.force
     if args.no_stepping:
@@ -39,12 +43,18 @@ def main(argv=None) -> int:
         scenario.stepping.enabled = False
         scenario.mpc.enable_footstep_adjustment = False
         scenario.dsp_scaler.enabled = False
-    push = scenario.resolved_pushes()[0]
-    window = (push.start_time - 1.5, push.start_time + 3.5)
+    pushes = scenario.resolved_pushes()
+    if not pushes:
+        print(f"{args.scenario}: no push (pushes: []): walking in place without one")
+    push = pushes[0] if pushes else None
+    window = None if push is None else (push.start_time - 1.5, push.start_time + 3.5)
     outcome, _, summary, paths = run_walking(scenario, window=window)
     for path in paths.values():
         if path is not None:
             print(f"wrote {path}")
+    if push is None:
+        print(f"no push: {outcome}")
+        return 0 if outcome.survived else 1
     print(
         f"push {push.magnitude:g} N at {push.direction_deg:g} deg for {push.duration:g} s "
         f"({push.impulse():g} N s) from t = {push.start_time:.2f} s: {outcome}"

@@ -70,6 +70,30 @@ PAPER_CASES = (
 )
 
 
+def check_directions(name: str, directions_deg: Sequence[float]) -> tuple[float, ...]:
+    """The directions [deg] as floats; ValueError naming ``name`` unless they are finite
+    numbers, at least one, no two the same direction (modulo 360 deg)."""
+    if len(directions_deg) == 0:
+        raise ValueError(f"{name}: give at least one direction [deg]")
+    out, seen = [], {}
+    for d in directions_deg:
+        try:
+            value = float(d)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}: {d!r} is not a direction: numbers in deg") from None
+        if not math.isfinite(value):
+            raise ValueError(f"{name}: {d!r} is not a direction: finite numbers in deg")
+        key = impulse_key(value % 360.0) % 360.0
+        if key in seen:
+            raise ValueError(
+                f"{name}: {seen[key]:g} and {value:g} deg are the same direction "
+                "(each direction once, modulo 360 deg)"
+            )
+        seen[key] = value
+        out.append(value)
+    return tuple(out)
+
+
 def push_force_components(direction_deg: float, magnitude: float) -> tuple[float, float]:
     """(F_x, F_y) [N] of a push of ``magnitude`` at ``direction_deg`` (paper convention)."""
     th = math.radians(direction_deg)
@@ -219,6 +243,9 @@ class SweepSpec:
     def validate(self, prefix: str = "sweep") -> None:
         if not self.methods or not self.cases or not self.directions_deg:
             raise ValueError(f"{prefix}: methods, cases and directions_deg must be non-empty")
+        check_directions(f"{prefix}.directions_deg", self.directions_deg)
+        if len(set(self.methods)) != len(self.methods):
+            raise ValueError(f"{prefix}.methods = {list(self.methods)}: each method once")
         for i, case in enumerate(self.cases):
             case.validate(f"{prefix}.cases[{i}]")
         if len({c.name for c in self.cases}) != len(self.cases):

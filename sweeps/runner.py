@@ -27,6 +27,7 @@ direction_deg, impulse) -> TrialResult`` branches one trial from it. Backends ar
 from __future__ import annotations
 
 import concurrent.futures
+import socket
 import sys
 import time
 from abc import ABC, abstractmethod
@@ -41,9 +42,10 @@ from sweeps.csv_cache import (
     sweep_fingerprint,
 )
 from sweeps.disturbance_polygon import BisectionSearch, SweepCase, SweepOutcome, SweepSpec
-from systems.validation import require_choice, require_positive
+from systems.validation import require_choice
 
 EXECUTORS = ("process", "dask", "serial")
+DASK_CONNECT_TIMEOUT = 3.0  # [s] a scheduler that does not answer by then is an error
 
 
 @dataclass
@@ -118,6 +120,35 @@ def _trial_task(backend: SimulatorBackend, method, case, direction_deg, impulse)
     return result, time.perf_counter() - t0
 
 
+def require_positive_count(name: str, value) -> None:
+    """Raise ValueError naming ``name`` unless ``value`` is an integer >= 1."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} = {value!r}: must be a positive integer (>= 1)")
+
+
+def check_scheduler(address: str, timeout: float = DASK_CONNECT_TIMEOUT) -> None:
+    """Raise ConnectionError if nothing accepts a TCP connection at a ``tcp://host:port``
+    (or ``host:port``) Dask scheduler address within ``timeout`` [s]; other schemes are left
+    to the Dask client."""
+    scheme, sep, rest = address.rpartition("://")
+    if (sep and scheme != "tcp") or ":" not in rest:
+        return
+    host, _, port = rest.rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            return
+    except (OSError, ValueError) as error:
+        raise ConnectionError(_unreachable(address, timeout, error)) from None
+
+
+def _unreachable(address, timeout, error) -> str:
+    return (
+        f"dask_address = {address!r}: no Dask scheduler answered within {timeout:g} s "
+        f"({type(error).__name__}: {error}); start one (`dask scheduler`) or give no "
+        "address for a local cluster"
+    )
+
+
 def _make_executor(executor, workers, dask_address, dask_processes):
     """(submit(fn, *args), wait_first(pending) -> done set, close())."""
     if executor == "process":
@@ -138,7 +169,10 @@ def _make_executor(executor, workers, dask_address, dask_processes):
 
     cluster = None
     if dask_address:
-        client = Client(dask_address)
+        try:
+            client = Client(dask_address, timeout=DASK_CONNECT_TIMEOUT)
+        except OSError as error:  # dask's connect timeout is an OSError
+            raise ConnectionError(_unreachable(dask_address, DASK_CONNECT_TIMEOUT, error)) from None
     else:
         cluster = LocalCluster(
             n_workers=workers,
@@ -176,13 +210,18 @@ def run_sweep(
 ) -> SweepOutcome:
     """Run (or resume) a sweep; every trial is appended to ``csv_path`` as it ends.
 
-    ``max_trials`` stops submitting after that many new trials (the sweep is then incomplete
-    and a later call resumes it). An exception in a trial stops the sweep after the rows of
-    the finished trials are written, and is raised.
+    ``max_trials`` (None or >= 1) stops submitting after that many new trials (the sweep is
+    then incomplete and a later call resumes it). An exception in a trial stops the sweep after
+    the rows of the finished trials are written, and is raised. Bad arguments raise ValueError
+    and an unreachable ``dask_address`` ConnectionError, before any trial.
     """
     spec.validate()
     require_choice("executor", executor, EXECUTORS)
-    require_positive("workers", workers)
+    require_positive_count("workers", workers)
+    if max_trials is not None:
+        require_positive_count("max_trials", max_trials)
+    if executor == "dask" and dask_address:
+        check_scheduler(dask_address)
     for method in spec.methods:  # fail here, not in a worker
         backend.check_method(method)
     from tqdm import tqdm

@@ -29,6 +29,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.capture_point import cp_prediction_matrices, natural_frequency
 from systems.mpc_horizon import MpcHorizon
+from systems.qp_logging import solve_logged
 from systems.validation import require_finite, require_in_range, require_positive
 
 _log = logging.getLogger(__name__)
@@ -257,7 +258,15 @@ def solve_axes(mpc, hz: MpcHorizon, *, hessians, costs, df_bounds, guess, label,
         scon.evaluator().set_bounds(df_lb[:, axis], df_ub[:, axis])
         x0 = None if guess is None else np.concatenate([guess[0][:, axis], guess[1][:, axis]])
         t_start, c_start = time.perf_counter(), time.thread_time()
-        result = mpc.solver.Solve(prog, x0, mpc.options)
+        result = solve_logged(  # the ZMP rows are one-sided: only the dF bounds can cross
+            mpc.solver,
+            prog,
+            x0,
+            mpc.options,
+            bounds={"dF": (df_lb[:, axis], df_ub[:, axis])},
+            log=log,
+            label=f"{label} axis {axis} at t = {hz.t0:.3f} s",
+        )
         times[axis] = time.perf_counter() - t_start
         cpu[axis] = time.thread_time() - c_start
         if result.is_success():

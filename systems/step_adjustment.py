@@ -30,6 +30,7 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from systems.qp_logging import solve_logged
 from systems.validation import (
     require_choice,
     require_finite,
@@ -221,7 +222,15 @@ class StepAdjustmentQp:
             lower[3:], upper[3:] = -np.inf, np.inf
         self.last_lower, self.last_upper = lower, upper
         self._box.evaluator().set_bounds(lower, upper)
-        result = self.solver.Solve(self.prog, None, self.options)
+        result = solve_logged(
+            self.solver,
+            self.prog,
+            None,
+            self.options,
+            bounds={"z bounds": (lower, upper)},  # the equality rows cannot cross
+            log=logger,
+            label=f"stepping QP at elapsed time {elapsed_time:.3f} s",
+        )
         z = result.GetSolution(self.z)
         ok = bool(result.is_success())
         if not ok and np.all(np.isfinite(z)):  # e.g. max_iter at a degenerate vertex
