@@ -26,10 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-try:  # the sweep maths lives in sweeps/ once the sweep machinery leaves diagrams/
-    from sweeps.disturbance_polygon import polygon_area
-except ImportError:
-    from diagrams.disturbance_polygon import polygon_area
+from sweeps.disturbance_polygon import polygon_area  # noqa: E402
 
 RESULTS = ROOT / "results"
 OUTPUT = ROOT / "docs" / "results.md"

@@ -20,6 +20,7 @@ from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.mpc_horizon import MpcHorizon
+from systems.qp_logging import solve_logged
 
 SOLVER_STATS_SIZE = 4  # solver_stats port: wall time x, y [s], thread CPU time x, y [s]
 
@@ -125,7 +126,15 @@ class FootstepMpc:
             scon.evaluator().set_bounds(df_lb[:, axis], df_ub[:, axis])
             x0 = None if guess is None else np.concatenate([guess[0][:, axis], guess[1][:, axis]])
             t_start, c_start = time.perf_counter(), time.thread_time()
-            result = self.solver.Solve(prog, x0, self.options)
+            result = solve_logged(  # the ZMP rows are one-sided: only the dF bounds can cross
+                self.solver,
+                prog,
+                x0,
+                self.options,
+                bounds={"dF": (df_lb[:, axis], df_ub[:, axis])},
+                log=log,
+                label=f"{label} axis {axis} at t = {hz.t0:.3f} s",
+            )
             times[axis] = time.perf_counter() - t_start
             cpu[axis] = time.thread_time() - c_start
             if result.is_success():

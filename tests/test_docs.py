@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from diagrams.disturbance_polygon import SweepCase, SweepSpec, polygon_area
-from diagrams.sweep_backends import SyntheticBackend
-from diagrams.sweep_runner import run_sweep
+from sweeps.backends import SyntheticBackend
+from sweeps.disturbance_polygon import SweepCase, SweepSpec, polygon_area
+from sweeps.runner import run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 
