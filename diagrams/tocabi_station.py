@@ -277,7 +277,12 @@ def simulate_standing(sim: StandingSimulation) -> tuple[SimulationOutcome, objec
     root = simulator.get_mutable_context()
     sim.station.set_initial_state(root)
     if sim.meshcat is not None:
-        start_recording(sim.meshcat, publish_period=scenario.visualization.publish_period)
+        start_recording(
+            sim.meshcat,
+            publish_period=scenario.visualization.publish_period,
+            camera_in_world=scenario.recording.camera_position,
+            camera_target=scenario.recording.camera_target,
+        )
     simulator.Initialize()
     outcome = simulate_until_fall(
         simulator,

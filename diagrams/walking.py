@@ -284,7 +284,12 @@ def simulate_walking(sim: WalkingSimulation, *, simulator: Simulator | None = No
     plant.SetPositions(plant_ctx, sim.initial_positions)
     plant.SetVelocities(plant_ctx, np.zeros(plant.num_velocities()))
     if sim.meshcat is not None:
-        start_recording(sim.meshcat, publish_period=sim.scenario.visualization.publish_period)
+        start_recording(
+            sim.meshcat,
+            publish_period=sim.scenario.visualization.publish_period,
+            camera_in_world=sim.scenario.recording.camera_position,
+            camera_target=sim.scenario.recording.camera_target,
+        )
     simulator.Initialize()
     outcome: SimulationOutcome = simulate_until_fall(
         simulator, fall_detector=sim.station.fall_detector, duration=sim.scenario.end_time()

@@ -21,7 +21,7 @@
 import base64
 import re
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +30,7 @@ from pydrake.geometry import Sphere as SphereShape
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-from systems.validation import require_positive
+from systems.validation import require_finite, require_length, require_positive
 
 MARKER_ROOT = "/markers"
 # The camera the recording opens with: in front of the robot's right side, looking at its
@@ -46,10 +46,16 @@ class RecordingParams:
     enabled: bool = True  # [-] record the run to a self-contained HTML file
     markers: bool = True  # [-] CoM, CP, ZMP, footstep and push markers
     html_path: str | None = None  # [path] None = <output_dir>/<scenario name>.html
+    # the camera the recording opens with [m], world frame (z up)
+    camera_position: list[float] = field(default_factory=lambda: list(CAMERA_IN_WORLD))
+    camera_target: list[float] = field(default_factory=lambda: list(CAMERA_TARGET))
 
     def validate(self, prefix: str = "recording") -> None:
         if self.html_path is not None and not str(self.html_path).endswith(".html"):
             raise ValueError(f"{prefix}.html_path = {self.html_path!r}: must end in .html")
+        for name in ("camera_position", "camera_target"):
+            require_length(f"{prefix}.{name}", getattr(self, name), 3)
+            require_finite(f"{prefix}.{name}", getattr(self, name))
 
 
 def start_recording(

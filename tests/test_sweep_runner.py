@@ -231,7 +231,7 @@ def test_lipm_trial_branched_from_snapshot_equals_full_simulation():
         assert branched.summary["max_cp_error"] == pytest.approx(
             full.summary["max_cp_error"], rel=0.02
         )
-    # the fall criterion is the one of issue 3's own run, simulate_lipm
+    # the fall criterion is the one of the LIPM example's own run, simulate_lipm
     from diagrams.lipm_walking import simulate_lipm
 
     reference = apply_method(scenario, "proposed")
