@@ -49,6 +49,7 @@ from systems.capture_point import cp_distance_outside
 from systems.com_trajectory import ComTrajectory
 from systems.dsp_scaler import DspScaler
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
+from systems.gait_phase import GAIT_PHASE_SIZE, REFERENCE_LANDING
 from systems.meshcat_recording import MarkerRecorder, start_recording
 from systems.pattern_generator import WalkingPatternGenerator
 from systems.state_estimator import StateEstimatorSystem
@@ -162,7 +163,9 @@ def _add_markers(builder, meshcat, period, sub) -> None:
         est.GetOutputPort("zmp"),
         markers.add_point("measured_zmp", rgba=Rgba(0.9, 0.8, 0.1, 1), radius=0.02),
     )
-    planned = builder.AddNamedSystem("planned_step_select", MatrixGain(np.eye(8)[6:8]))
+    planned = builder.AddNamedSystem(
+        "planned_step_select", MatrixGain(np.eye(GAIT_PHASE_SIZE)[REFERENCE_LANDING])
+    )
     c(gen.GetOutputPort("gait_phase"), planned.get_input_port())
     c(
         planned.get_output_port(),

@@ -25,6 +25,7 @@ import numpy as np  # noqa: E402
 from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
 
 import models  # noqa: E402
+from systems.gait_phase import LEFT, SUPPORT_SIDE  # noqa: E402
 
 
 def save_log(path: str | Path, log: dict) -> Path:
@@ -89,7 +90,8 @@ def landings(log: dict, feet: dict | None = None) -> list[dict]:
     for k, _, t1, t2 in _phase_intervals(log):
         i = int(np.searchsorted(t, 0.5 * (t1 + t2)))
         i_end = max(int(np.searchsorted(t, t1)) - 1, 0)  # last sample of the SSP
-        side = "right" if k % 2 == 1 else "left"  # odd SSPs are left support
+        left_support = log["gait_phase"][i_end, SUPPORT_SIDE] == LEFT
+        side = "right" if left_support else "left"  # the swing foot
         plan = log["step_update"][i_end, 0:2]  # F_des of the stepping controller (frozen)
         meas = feet[side][i]
         rows.append(

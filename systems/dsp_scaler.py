@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import (
     require_finite,
     require_in_range,
@@ -101,7 +102,8 @@ class DspScalerCore:
 
     def in_window(self, *, gait_phase, step_update) -> bool:
         """True inside the frozen window [T_fix, T_ssp] of an SSP."""
-        is_ssp, t = gait_phase[0] > 0.5, float(gait_phase[2])
+        phase = GaitPhase.from_vector(gait_phase)
+        is_ssp, t = phase.is_ssp, phase.time_in_phase
         return bool(is_ssp and t >= float(step_update[2]) - self.params.freeze_time - 1e-9)
 
     def update(self, state, *, optimal_step, step_update, gait_phase) -> np.ndarray:
@@ -109,14 +111,14 @@ class DspScalerCore:
         for name, value, n in (
             ("optimal_step", optimal_step, 5),
             ("step_update", step_update, 3),
-            ("gait_phase", gait_phase, 8),
+            ("gait_phase", gait_phase, GAIT_PHASE_SIZE),
         ):
             require_length(f"DspScaler.{name}", np.ravel(value), n)
             require_finite(f"DspScaler.{name}", value)
         prev = np.asarray(state, float)
         new = prev.copy()
         opt, fix, g = (np.asarray(v, float) for v in (optimal_step, step_update, gait_phase))
-        is_ssp = g[0] > 0.5
+        is_ssp = GaitPhase.from_vector(g).is_ssp
         error = np.zeros(2)
         if self.params.enabled and self.in_window(gait_phase=g, step_update=fix):
             error = np.abs(opt[:2] - fix[:2])
@@ -147,7 +149,7 @@ class DspScalerCore:
 class DspScaler(LeafSystem):
     """LeafSystem adapter of DspScalerCore (eq. (8)), sampled every ``update_period``.
 
-    Inputs: ``optimal_step`` (5), ``step_update`` (3), ``gait_phase`` (8).
+    Inputs: ``optimal_step`` (5), ``step_update`` (3), ``gait_phase`` (systems/gait_phase.py).
     Outputs (from the state): ``dsp_time`` (1: T_dsp^opt of the DSP after the current SSP),
     ``dsp_scale`` (1: the effective s = 1 - T_dsp^opt / T_dsp).
     """
@@ -158,7 +160,7 @@ class DspScaler(LeafSystem):
         self._state = self.DeclareDiscreteState(self.core.initial_state())
         self._opt = self.DeclareVectorInputPort("optimal_step", 5).get_index()
         self._fix = self.DeclareVectorInputPort("step_update", 3).get_index()
-        self._phase = self.DeclareVectorInputPort("gait_phase", 8).get_index()
+        self._phase = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE).get_index()
         self.DeclarePeriodicDiscreteUpdateEvent(params.update_period, 0.0, self._update)
         tickets = {self.discrete_state_ticket(self._state)}
         self.DeclareVectorOutputPort(

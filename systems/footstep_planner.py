@@ -2,9 +2,11 @@
 
 The walk is: an initial DSP of ``t_init`` (the robot stands, then the ZMP moves over to the
 first support foot during the last ``t_init_shift`` of it), then ``n_steps`` single-support
-phases (SSPs, numbered from 1; SSP 1 has the LEFT foot in support by default, so odd SSPs are
-left support), each followed by a DSP of ``t_dsp``; the DSP after the last SSP lasts
-``t_final`` and moves the ZMP to the middle of the feet, after which the robot stands.
+phases (SSPs, numbered from 1, supported alternately by each foot; ``first_support`` picks
+the foot of SSP 1, the left one by default), each followed by a DSP of ``t_dsp``; the DSP
+after the last SSP lasts ``t_final`` and moves the ZMP to the middle of the feet, after which
+the robot stands. This planner is the one place that decides the support side of each SSP; the
+pattern generator passes it on in ``gait_phase`` (systems/gait_phase.py).
 
 The swing foot of SSP k lands at the body path point d_k = v (t_ssp + t_dsp) k plus its lateral
 offset (+-foot_y); the last step lands beside the support foot. With the default v = 0 this is
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from systems.gait_phase import LEFT, RIGHT
 from systems.validation import (
     require_choice,
     require_finite,
@@ -24,8 +27,7 @@ from systems.validation import (
     require_positive,
 )
 
-LEFT = 1.0  # support-side code: +1 left foot, -1 right foot
-RIGHT = -1.0
+__all__ = ["LEFT", "RIGHT", "GaitParams", "GaitSchedule", "plan_footsteps", "push_start_time"]
 
 
 @dataclass

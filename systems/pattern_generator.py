@@ -13,8 +13,13 @@ Online updates (at the stepping rate, ``update_period``): during SSP k, ``step_u
 the updated T_ssp has elapsed; a T_ssp shorter than the time already spent ends it now) and
 ``dsp_time`` sets the DSP after SSP k (latched when SSP k ends). Unconnected inputs keep the plan.
 With ``rebase_footholds`` (default) the footstep planner plans locally: a moved landing moves
-all later footholds with it, and F_ref of each SSP (``gait_phase`` Fref1, the zero of dF) is
-the planner's landing placed relative to the support foot in force.
+all later footholds with it, and F_ref of each SSP (F_ref,1 in ``gait_phase``, the zero of
+dF) is the planner's landing placed relative to the support foot in force.
+
+Phase output ``gait_phase`` (layout and typed view in systems/gait_phase.py): SSP flag and
+index, time in the phase, T_ssp, F0, F_ref,1 and the support side of the SSP, which comes from
+the footstep planner's schedule (``GaitParams.first_support``), so every block that reads it
+acts on the same foot whichever foot supports SSP 1.
 
 Measured landings (optional input ``measured_foot_positions``, 4: left x, y, right x, y of the
 soles, from the state estimator): once the swing foot of SSP k is more than
@@ -51,6 +56,7 @@ from systems.capture_point import (
     natural_frequency,
 )
 from systems.footstep_planner import GaitParams, GaitSchedule, plan_footsteps
+from systems.gait_phase import GAIT_PHASE_SIZE, NO_SUPPORT, GaitPhase
 from systems.mpc_horizon import MpcHorizon, SupportGeometry, build_horizon
 from systems.validation import (
     require_finite,
@@ -350,21 +356,21 @@ class WalkingPattern:
         _, xi = self.evaluate(st, [st.com_time, t])
         return integrate_com_linear_cp(st.com, xi[0], xi[1], self.omega, t - st.com_time)
 
-    # ---- contract outputs ----
+    # ---- outputs ----
     def gait_phase(self, st: PatternState, t: float) -> np.ndarray:
+        """The ``gait_phase`` vector at t (layout: systems/gait_phase.py)."""
         s = st.schedule
         is_ssp, q, t_in = self.phase_of(st, t)
         k_next = q if is_ssp else min(q + 1, s.n_steps - 1)
-        return np.array(
-            [
-                1.0 if is_ssp else 0.0,
-                float(q + 1),
-                t_in,
-                s.t_ssp[k_next],
-                *s.support_pos[k_next],
-                *self.reference_landing(st, k_next),
-            ]
-        )
+        return GaitPhase(
+            is_ssp=is_ssp,
+            ssp_index=q + 1,
+            time_in_phase=t_in,
+            ssp_time=s.t_ssp[k_next],
+            support_foot=s.support_pos[k_next],
+            reference_landing=self.reference_landing(st, k_next),
+            support_side=s.support_side[q] if q >= 0 else NO_SUPPORT,
+        ).to_vector()
 
     def feet(self, st: PatternState, t: float):
         """(left, right): where each foot is now, a swinging foot reports its target."""
@@ -397,9 +403,9 @@ class WalkingPattern:
 class WalkingPatternGenerator(LeafSystem):
     """LeafSystem adapter. Inputs ``step_update`` (3), ``dsp_time`` (1),
     ``measured_foot_positions`` (4, optional), ``foot_normal_forces`` (2, optional); outputs
-    per the contract (``gait_phase`` (8), ``cp_reference``, ``zmp_reference``, ``com_reference``,
-    ``com_velocity_reference``, ``support_polygon`` (4), ``foot_positions`` (4)) and
-    ``horizon`` (abstract ``MpcHorizon`` for the CP-MPC)."""
+    ``gait_phase`` (GAIT_PHASE_SIZE, layout in systems/gait_phase.py), ``cp_reference``,
+    ``zmp_reference``, ``com_reference``, ``com_velocity_reference`` (2 each), ``support_polygon``
+    (4), ``foot_positions`` (4) and ``horizon`` (abstract ``MpcHorizon`` for the CP-MPC)."""
 
     def __init__(
         self,
@@ -427,7 +433,7 @@ class WalkingPatternGenerator(LeafSystem):
         )
         deps = {self.time_ticket(), self.all_state_ticket()}
         for name, size, fn in [
-            ("gait_phase", 8, lambda st, t: self.core.gait_phase(st, t)),
+            ("gait_phase", GAIT_PHASE_SIZE, lambda st, t: self.core.gait_phase(st, t)),
             ("cp_reference", 2, lambda st, t: self.core.evaluate(st, [t])[1][0]),
             ("zmp_reference", 2, lambda st, t: self.core.evaluate(st, [t])[0][0]),
             ("com_reference", 2, lambda st, t: self.core.com_at(st, t)),

@@ -30,6 +30,7 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import (
     require_choice,
     require_finite,
@@ -354,16 +355,16 @@ class SteppingCore:
         """One periodic update: solve eq. (7), apply the freeze and the failure fallback."""
         for name, value, n in (
             ("capture_point", capture_point, 2),
-            ("gait_phase", gait_phase, 8),
+            ("gait_phase", gait_phase, GAIT_PHASE_SIZE),
             ("footstep_displacement", step_displacement, 2),
             ("cp_end_of_ssp", cp_end_of_ssp, 2),
         ):
             require_length(f"SteppingController.{name}", np.ravel(value), n)
             require_finite(f"SteppingController.{name}", value)
         prev = np.asarray(state, float)
-        g = np.asarray(gait_phase, float)
-        is_ssp, k, t = g[0] > 0.5, int(round(g[1])), max(float(g[2]), 0.0)
-        f0, fref = g[4:6], g[6:8]
+        phase = GaitPhase.from_vector(gait_phase)
+        is_ssp, k, t = phase.is_ssp, phase.ssp_index, max(phase.time_in_phase, 0.0)
+        f0, fref = phase.support_foot, phase.reference_landing
         step_number = k if is_ssp else k + 1
         f_nom, b_nom = self.nominals(
             support_foot=f0,
@@ -417,7 +418,8 @@ class SteppingCore:
 class SteppingController(LeafSystem):
     """LeafSystem adapter of SteppingCore: eq. (7) solved in a periodic discrete update.
 
-    Inputs: ``capture_point`` (2), ``gait_phase`` (8), ``footstep_displacement`` (2: dF_1),
+    Inputs: ``capture_point`` (2), ``gait_phase`` (systems/gait_phase.py),
+    ``footstep_displacement`` (2: dF_1),
     ``cp_end_of_ssp`` (2: xi_T). Outputs (read from the state, no feedthrough):
     ``step_update`` (3: F_des x,y, T_ssp_des; frozen in the last t_freeze of the SSP),
     ``optimal_step`` (5: F_opt x,y, T_ssp_opt, b_x, b_y), ``stepping_status`` (1: sum of bits
@@ -432,7 +434,7 @@ class SteppingController(LeafSystem):
             name: self.DeclareVectorInputPort(name, size).get_index()
             for name, size in (
                 ("capture_point", 2),
-                ("gait_phase", 8),
+                ("gait_phase", GAIT_PHASE_SIZE),
                 ("footstep_displacement", 2),
                 ("cp_end_of_ssp", 2),
             )

@@ -34,14 +34,16 @@ T_ssp^opt from the stepping controller, eq. (7), changing during the swing.
   in `foot_positions`, which is the MEASURED landing once the DSP has begun (see
   systems/pattern_generator.py): the IK then targets the foot where it really is.
 
-Timing: the time in the SSP is gait_phase[2] (t_in_phase); the landing time is the pattern
-generator's T_ssp in force, gait_phase[3] (`landing_time_source = "gait_phase"`, default: the
-pattern generator owns the clock that ends the SSP), or step_update[2]. The target is
-step_update[0:2] (F_des), or gait_phase[6:8] (F_ref,1) when `step_update` is not connected.
+Timing: the time in the SSP is the gait phase's time in phase; the landing time is the
+pattern generator's T_ssp in force, the gait phase's SSP_TIME (`landing_time_source =
+"gait_phase"`, default: the pattern generator owns the clock that ends the SSP), or
+step_update[2]. The target is step_update[0:2] (F_des), or the gait phase's F_ref,1 when
+`step_update` is not connected. The swing foot of an SSP is the one opposite the gait phase's
+support side (systems/gait_phase.py).
 
 Ports of `SwingFootTrajectory`:
-- inputs: `gait_phase` (8, contract), `step_update` (3: F_des x, y, T_ssp_des; optional),
-  `foot_positions` (4: left x, y, right x, y; optional: on the first call the held foot
+- inputs: `gait_phase` (systems/gait_phase.py), `step_update` (3: F_des x, y, T_ssp_des;
+  optional), `foot_positions` (4: left x, y, right x, y; optional: on the first call the held foot
   positions, else `initial_left_xy`/`initial_right_xy`; later the footholds that the feet on
   the ground follow).
 - outputs: `left_foot_pose`, `right_foot_pose` (4: x, y, z, yaw; the desired position of the
@@ -65,6 +67,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import require_choice, require_finite, require_in_range, require_length
 
 
@@ -201,10 +204,11 @@ class SwingFootCore:
     def advance(self, x, gait_phase, target_xy, landing_time, foot_positions=None) -> np.ndarray:
         """New state from state x and the inputs (pure: x is not modified).
 
-        gait_phase: the contract's 8-vector; target_xy: F_des (2); landing_time: T_ssp in
-        force; foot_positions (4) initialise the held feet on the first call, if given, and
-        later a foot on the ground moves towards its foot_positions entry at no more than
-        foothold_follow_speed (a landing the pattern generator replaced by the measured one).
+        gait_phase: the ``gait_phase`` vector (systems/gait_phase.py); target_xy: F_des (2);
+        landing_time: T_ssp in force; foot_positions (4) initialise the held feet on the first
+        call, if given, and later a foot on the ground moves towards its foot_positions entry
+        at no more than foothold_follow_speed (a landing the pattern generator replaced by the
+        measured one).
         """
         p = self.params
         x = np.array(x, dtype=float)
@@ -225,9 +229,8 @@ class SwingFootCore:
             follow = False  # the feet start where they are
         else:
             follow = foot_positions is not None and p.foothold_follow_speed > 0.0
-        is_ssp = gait_phase[0] > 0.5
-        k = int(round(gait_phase[1]))
-        t = float(gait_phase[2])
+        phase = GaitPhase.from_vector(gait_phase)
+        is_ssp, k, t = phase.is_ssp, phase.ssp_index, phase.time_in_phase
         if x[_I.ACTIVE] > 0.5 and (not is_ssp or k != int(x[_I.K])):
             # Landing: the swing ends where it was last commanded (its target, F_des, when it
             # ran to T_ssp; short of it when the SSP ended early), on the ground.
@@ -240,7 +243,7 @@ class SwingFootCore:
             x[held] = [xy[0], xy[1], p.stance_z]
             x[_I.ACTIVE] = 0.0
         if follow:  # feet on the ground move to the generator's footholds, rate-limited
-            swing_side = (k % 2 == 1) if is_ssp else None  # True: the right foot swings
+            swing_side = phase.left_support if is_ssp else None  # True: the right foot swings
             step = p.foothold_follow_speed * p.control_period
             for right, held in ((False, _I.HELD_L), (True, _I.HELD_R)):
                 if right == swing_side:
@@ -256,7 +259,7 @@ class SwingFootCore:
         if x[_I.ACTIVE] < 0.5:
             if k < 1:
                 raise ValueError(f"gait_phase: SSP with ssp_index = {k}: must be >= 1")
-            right = k % 2 == 1  # odd SSPs are left support: the right foot swings
+            right = phase.left_support  # left support: the right foot swings
             held = _I.HELD_R if right else _I.HELD_L
             x[_I.ACTIVE], x[_I.RIGHT], x[_I.K] = 1.0, float(right), float(k)
             x[_I.LIFT] = x[held]
@@ -351,7 +354,7 @@ class SwingFootTrajectory(LeafSystem):
         super().__init__()
         self._core = SwingFootCore(params=params or SwingFootParams())
         self._p = self._core.params
-        self._gait = self.DeclareVectorInputPort("gait_phase", 8)
+        self._gait = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
         self._step = self.DeclareVectorInputPort("step_update", 3)
         self._feet = self.DeclareVectorInputPort("foot_positions", 4)
         self._xd = self.DeclareDiscreteState(self._core.initial_state())
@@ -374,24 +377,25 @@ class SwingFootTrajectory(LeafSystem):
 
     def _advance(self, context) -> np.ndarray:
         gait = self._gait.Eval(context)
+        phase = GaitPhase.from_vector(gait)
         if self._step.HasValue(context):
             step = self._step.Eval(context)
             require_finite("step_update", step)
             target = step[0:2]
-            landing = step[2] if self._p.landing_time_source == "step_update" else gait[3]
+            landing = step[2] if self._p.landing_time_source == "step_update" else phase.ssp_time
         else:
-            target, landing = gait[6:8], gait[3]
+            target, landing = phase.reference_landing, phase.ssp_time
         feet = self._feet.Eval(context) if self._feet.HasValue(context) else None
         x = context.get_discrete_state(self._xd).get_value()
-        return self._core.advance(x, gait, target, float(landing), feet), gait
+        return self._core.advance(x, gait, target, float(landing), feet), phase
 
     def _update(self, context, discrete_state):
         x, _ = self._advance(context)
         discrete_state.get_mutable_vector(self._xd).SetFromVector(x)
 
     def _calc(self, context, abstract_value):
-        x, gait = self._advance(context)
-        abstract_value.set_value(self._core.evaluate(x, gait[2]))
+        x, phase = self._advance(context)
+        abstract_value.set_value(self._core.evaluate(x, phase.time_in_phase))
 
 
 def foot_target(pose, offset=(0.0, 0.0, 0.0)) -> np.ndarray:

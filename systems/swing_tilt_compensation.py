@@ -32,7 +32,7 @@ F_des instead of 3.6 mm (gain 0.5: 10 mm).
 
 Ports of `SwingTiltCompensation` (on-demand outputs, no state):
 - inputs: `left_foot_target`, `right_foot_target` (6: sole point x, y, z [m], roll, pitch,
-  yaw [rad], world; the IK's foot-target layout), `gait_phase` (8, contract),
+  yaw [rad], world; the IK's foot-target layout), `gait_phase` (systems/gait_phase.py),
   `pelvis_orientation_target` (3: roll, pitch, yaw [rad], what the IK is given),
   `state` (plant state; the pelvis is read from the floating-base positions).
 - outputs: `left_foot_target`, `right_foot_target` (6, same layout, corrected).
@@ -45,6 +45,7 @@ from pydrake.common.eigen_geometry import AngleAxis, Quaternion
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import require_in_range, require_positive
 from systems.whole_body_ik import rotation_error, rpy_to_matrix
 
@@ -77,18 +78,20 @@ def rotation_from_vector(r: np.ndarray) -> np.ndarray:
 
 
 def swing_weights(params: SwingTiltCompensationParams, gait_phase) -> tuple[float, float]:
-    """(w_left, w_right) for a gait_phase (8, contract; odd SSPs are left support)."""
+    """(w_left, w_right) for a ``gait_phase`` vector (the swing foot is opposite its support
+    side)."""
     if not params.enabled or params.gain == 0.0:
         return 0.0, 0.0
-    ssp, k, t_in = gait_phase[0] > 0.5, int(round(gait_phase[1])), float(gait_phase[2])
+    phase = GaitPhase.from_vector(gait_phase)
+    ssp, k, t_in = phase.is_ssp, phase.ssp_index, phase.time_in_phase
     if k < 1:  # the initial DSP: no foot has swung yet
         return 0.0, 0.0
     if ssp:
-        t_start = params.start_phase * float(gait_phase[3])
+        t_start = params.start_phase * phase.ssp_time
         w = params.gain * min(1.0, max(0.0, (t_in - t_start) / params.fade_in))
     else:  # the DSP after SSP k: its swing foot has just landed
         w = params.gain * max(0.0, 1.0 - t_in / params.fade_out)
-    return (0.0, w) if k % 2 == 1 else (w, 0.0)  # SSP k odd: left support, right swings
+    return (0.0, w) if phase.left_support else (w, 0.0)  # left support: the right swings
 
 
 def compensate(target, *, weight: float, R_desired, R_measured, p_pelvis) -> np.ndarray:
@@ -119,7 +122,7 @@ class SwingTiltCompensation(LeafSystem):
         self._targets = [
             self.DeclareVectorInputPort(f"{s}_foot_target", 6) for s in ("left", "right")
         ]
-        self._gait = self.DeclareVectorInputPort("gait_phase", 8)
+        self._gait = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
         self._pelvis_target = self.DeclareVectorInputPort("pelvis_orientation_target", 3)
         self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
         for i, side in enumerate(("left", "right")):

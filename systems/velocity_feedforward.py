@@ -18,7 +18,7 @@ Waist, arms and head have v_des = 0 from the IK anyway.
 
 Ports of `VelocityFeedforward` (on-demand output, no state):
 - inputs: `desired_state` (66: q_des, v_des in models.ACTUATED_JOINT_NAMES order),
-  `gait_phase` (8, contract).
+  `gait_phase` (systems/gait_phase.py: the SSP flag and support side are read).
 - output: `desired_state` (66: q_des, v_des with the dropped entries set to 0).
 """
 
@@ -26,6 +26,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 import models
+from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import require_choice
 
 MODES = ("none", "legs_without_ankles", "legs_swing_ankle", "all")
@@ -46,8 +47,9 @@ def feedforward_mask(mode: str, gait_phase) -> np.ndarray:
     if mode == "legs_without_ankles":
         mask[_ANKLE_L | _ANKLE_R] = 0.0
         return mask
-    if gait_phase[0] > 0.5:  # SSP: odd SSPs are left support
-        mask[_ANKLE_L if int(round(gait_phase[1])) % 2 == 1 else _ANKLE_R] = 0.0
+    phase = GaitPhase.from_vector(gait_phase)
+    if phase.is_ssp:  # SSP: the support foot's ankle
+        mask[_ANKLE_L if phase.left_support else _ANKLE_R] = 0.0
     else:
         mask[_ANKLE_L | _ANKLE_R] = 0.0
     return mask
@@ -63,7 +65,7 @@ class VelocityFeedforward(LeafSystem):
         n = len(_NAMES)
         self._n = n
         self._in = self.DeclareVectorInputPort("desired_state", 2 * n)
-        self._gait = self.DeclareVectorInputPort("gait_phase", 8)
+        self._gait = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
         self.DeclareVectorOutputPort("desired_state", BasicVector(2 * n), self._calc)
 
     def _calc(self, context, output):

@@ -6,9 +6,9 @@ the CP-MPC, eq. (6)). [9] is Kajita et al. 2010, "Biped walking stabilization ba
 inverted pendulum tracking". Three parts:
 
 (a) ZMP split. alpha = position of P_0 projected on the segment right ankle -> left ankle,
-    clipped to [0, 1], low-pass filtered at `alpha_cutoff_hz` (6 Hz) in DSP; alpha = 1 (left
-    support, odd SSP) or 0 (right support) in SSP. Desired vertical forces
-    f_L = alpha F, f_R = (1 - alpha) F with F = m g + `force_offset`. Desired ankle torques
+    clipped to [0, 1], low-pass filtered at `alpha_cutoff_hz` (6 Hz) in DSP; in SSP alpha = 1
+    (left support) or 0 (right support), per the gait phase's support side. Desired vertical
+    forces f_L = alpha F, f_R = (1 - alpha) F with F = m g + `force_offset`. Desired ankle torques
     distribute the residual moment in proportion to the forces (Kajita's tau_L = alpha tau_0):
     with delta = P_0 - (alpha a_L + (1 - alpha) a_R), tau_i = (delta_y f_i, -delta_x f_i), i.e.
     each foot's CoP is a_i + delta, so the combined CoP is exactly P_0 (for any alpha, e.g. the
@@ -41,8 +41,9 @@ input held over the period, x+ = e^{-leak dt} x + (1 - e^{-leak dt}) / leak * u,
 so its fixed point is exactly u / leak and it is stable for any leak dt.
 
 Ports of `ZmpController`:
-- inputs: `desired_zmp` (2: P_0), `gait_phase` (8, contract), `foot_positions` (4: left x, y,
-  right x, y, the sole points below the ankles), `left_foot_wrench`, `right_foot_wrench` (6).
+- inputs: `desired_zmp` (2: P_0), `gait_phase` (GAIT_PHASE_SIZE, systems/gait_phase.py),
+  `foot_positions` (4: left x, y, right x, y, the sole points below the ankles),
+  `left_foot_wrench`, `right_foot_wrench` (6).
 - outputs: `left_foot_offset`, `right_foot_offset` (3: dz [m], roll [rad], pitch [rad], to add
   to the desired foot pose: de_L, de_R; read from the state), `desired_foot_loads`
   (7: alpha, f_Lz, tau_Lx, tau_Ly, f_Rz, tau_Rx, tau_Ry; computed on demand).
@@ -53,6 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import require_finite, require_in_range, require_positive
 
 
@@ -177,9 +179,9 @@ class ZmpControllerCore:
         return p.mass * p.gravity + p.force_offset
 
     def _raw_alpha(self, p0, gait_phase, feet):
-        if gait_phase[0] > 0.5:
-            k = int(round(gait_phase[1]))
-            return (1.0 if k % 2 == 1 else 0.0), True
+        phase = GaitPhase.from_vector(gait_phase)
+        if phase.is_ssp:
+            return (1.0 if phase.left_support else 0.0), True
         return distribution_ratio(p0, feet[0:2], feet[2:4]), False
 
     def initial_state(self, p0=None, gait_phase=None, feet=None) -> np.ndarray:
@@ -220,8 +222,8 @@ class ZmpControllerCore:
             )
         )
         alpha, f_l, f_r, tau_l, tau_r = self.desired_loads(x, p0, gait_phase, feet, checked=True)
-        ssp = gait_phase[0] > 0.5
-        left_support = int(round(gait_phase[1])) % 2 == 1
+        phase = GaitPhase.from_vector(gait_phase)
+        ssp, left_support = phase.is_ssp, phase.left_support
         err = np.zeros(4)
         if (not ssp) or left_support:
             err[0:2] = self.sole_torques(wrench_l) - tau_l
@@ -253,7 +255,7 @@ class ZmpController(LeafSystem):
         self._core = ZmpControllerCore(params=params or ZmpControllerParams())
         p = self._core.params
         self._zmp = self.DeclareVectorInputPort("desired_zmp", 2)
-        self._gait = self.DeclareVectorInputPort("gait_phase", 8)
+        self._gait = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
         self._feet = self.DeclareVectorInputPort("foot_positions", 4)
         self._wl = self.DeclareVectorInputPort("left_foot_wrench", 6)
         self._wr = self.DeclareVectorInputPort("right_foot_wrench", 6)

@@ -9,6 +9,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
+from systems.gait_phase import GAIT_PHASE_SIZE, LEFT, RIGHT
 from systems.step_adjustment import (
     STATUS_FALLBACK,
     STATUS_FROZEN,
@@ -126,7 +127,7 @@ def test_nominal_step_without_disturbance_mpc_nominals():
     t = 0.25
     xi_t = np.array([-0.02, -0.08])  # MPC's end-of-SSP CP; b_nom = xi_T - F_nom
     xi = F0 + (xi_t - F0) * math.exp(-OMEGA * (T_NOM - t))  # consistent with eq. (3)
-    gait = [1.0, 1.0, t, T_NOM, *F0, *FREF]
+    gait = [1.0, 1.0, t, T_NOM, *F0, *FREF, LEFT]
     x = core.update(
         core.initial_state(),
         capture_point=xi,
@@ -174,7 +175,7 @@ def test_time_never_below_elapsed_plus_minimum():
 
 def test_failure_keeps_previous_step_and_flags_status():
     core = SteppingCore(params=SteppingParams(), omega=OMEGA, nominal_ssp_time=T_NOM)
-    gait = [1.0, 1.0, 0.2, T_NOM, *F0, *FREF]
+    gait = [1.0, 1.0, 0.2, T_NOM, *F0, *FREF, LEFT]
     kw = dict(step_displacement=np.zeros(2), cp_end_of_ssp=np.array([0.0, 0.0]))
     x1 = core.update(core.initial_state(), capture_point=F0 + [0.0, -0.03], gait_phase=gait, **kw)
     assert x1[8] == 0.0
@@ -186,7 +187,7 @@ def test_failure_keeps_previous_step_and_flags_status():
     assert int(x2[8]) & int(STATUS_FALLBACK)
     np.testing.assert_array_equal(x2[0:8], x1[0:8])
     # a new step with no previous solution falls back to the nominal one
-    gait2 = [1.0, 2.0, 0.2, T_NOM, *FREF, *F0]
+    gait2 = [1.0, 2.0, 0.2, T_NOM, *FREF, *F0, RIGHT]
     x3 = core.update(x2, capture_point=FREF + [-0.05, 0.03], gait_phase=gait2, **kw)
     assert int(x3[8]) & int(STATUS_FALLBACK)
     np.testing.assert_allclose(x3[0:3], [*F0, T_NOM])
@@ -196,7 +197,7 @@ def test_failure_keeps_previous_step_and_flags_status():
 def test_push_beyond_offset_bounds_relaxes_b_and_saturates_step():
     core = SteppingCore(params=SteppingParams(), omega=OMEGA, nominal_ssp_time=T_NOM)
     qp = core.qp
-    gait = [1.0, 1.0, 0.2, T_NOM, *F0, *FREF]
+    gait = [1.0, 1.0, 0.2, T_NOM, *F0, *FREF, LEFT]
     xi = F0 + [-0.5, 0.0]  # far more than F and b bounds can absorb in one step
     x = core.update(
         core.initial_state(),
@@ -219,21 +220,45 @@ def test_dsp_gives_nominal_of_upcoming_step_and_releases_the_freeze():
     x = core.update(
         core.initial_state(),
         capture_point=F0 + [-0.04, -0.05],
-        gait_phase=[1.0, 1.0, 0.55, T_NOM, *F0, *FREF],
+        gait_phase=[1.0, 1.0, 0.55, T_NOM, *F0, *FREF, LEFT],
         **kw,
     )
     assert x[9] == 1.0  # frozen in the last t_freeze of SSP 1
     # DSP after SSP 1: F0 and F_ref,1 now describe SSP 2 (support on the landed right foot)
-    x = core.update(
-        x, capture_point=FREF + [0.0, 0.05], gait_phase=[0.0, 1.0, 0.05, T_NOM, *FREF, *F0], **kw
-    )
+    dsp = [0.0, 1.0, 0.05, T_NOM, *FREF, *F0, LEFT]
+    x = core.update(x, capture_point=FREF + [0.0, 0.05], gait_phase=dsp, **kw)
     assert x[9] == 0.0 and x[8] == 0.0 and x[10] == 2.0
     np.testing.assert_allclose(x[0:3], [*(F0 + kw["step_displacement"]), T_NOM])
 
 
+def test_a_right_support_ssp_mirrors_the_left_support_one():
+    """SSP 1 with the right foot in support (first_support: right) under the mirrored CP gives
+    the mirrored step: the inward (leg-collision side) and outward bounds follow the support
+    foot. The CP lies beyond the support foot, away from the swing side, so the step saturates
+    the inward bound."""
+    kw = dict(step_displacement=np.zeros(2), cp_end_of_ssp=np.zeros(2))
+    out = {}
+    for side in (LEFT, RIGHT):
+        mirror = np.array([1.0, side])  # y -> -y for the right support foot
+        f0, fref = mirror * F0, mirror * FREF
+        core = SteppingCore(params=SteppingParams(), omega=OMEGA, nominal_ssp_time=T_NOM)
+        gait = [1.0, 1.0, 0.2, T_NOM, *f0, *fref, side]
+        xi = f0 + mirror * [-0.02, 0.14]  # outside the support foot, away from the swing side
+        x = core.update(core.initial_state(), capture_point=xi, gait_phase=gait, **kw)
+        out[side] = x, core.qp.last_lower, core.qp.last_upper
+    (xl, lo_l, hi_l), (xr, lo_r, hi_r) = out[LEFT], out[RIGHT]
+    inward = SteppingParams().step_bound_inward
+    assert xl[1] == pytest.approx(FREF[1] + inward, abs=1e-6)  # towards the left support foot
+    assert xr[1] == pytest.approx(-FREF[1] - inward, abs=1e-6)  # towards the right one
+    np.testing.assert_allclose(xr[[0, 2, 3, 5, 6]], xl[[0, 2, 3, 5, 6]], atol=1e-6)
+    np.testing.assert_allclose(xr[[1, 4, 7]], -xl[[1, 4, 7]], atol=1e-6)
+    np.testing.assert_allclose(lo_r[1], -hi_l[1], atol=1e-12)
+    np.testing.assert_allclose(hi_r[1], -lo_l[1], atol=1e-12)
+
+
 def test_disabled_gives_plan_step_and_nominal_time():
     core = SteppingCore(params=SteppingParams(enabled=False), omega=OMEGA, nominal_ssp_time=T_NOM)
-    gait = [1.0, 1.0, 0.3, 0.55, *F0, *FREF]
+    gait = [1.0, 1.0, 0.3, 0.55, *F0, *FREF, LEFT]
     x = core.update(
         core.initial_state(),
         capture_point=F0 + [-0.2, 0.0],
@@ -250,11 +275,11 @@ class _PushedSsp(LeafSystem):
     def __init__(self, qp, b_nom):
         super().__init__()
         self._xi0 = consistent_cp(qp, f_nom=FREF, b_nom=b_nom, t=0.0)
-        self.DeclareVectorOutputPort("gait_phase", 8, self._gait)
+        self.DeclareVectorOutputPort("gait_phase", GAIT_PHASE_SIZE, self._gait)
         self.DeclareVectorOutputPort("capture_point", 2, self._cp)
 
     def _gait(self, context, out: BasicVector):
-        out.SetFromVector([1.0, 1.0, context.get_time(), T_NOM, *F0, *FREF])
+        out.SetFromVector([1.0, 1.0, context.get_time(), T_NOM, *F0, *FREF, LEFT])
 
     def _cp(self, context, out: BasicVector):
         t = context.get_time()
@@ -282,7 +307,7 @@ def test_frozen_outputs_do_not_change_inside_window():
         logs[name] = builder.AddSystem(VectorLogSink(port.size(), params.update_period))
         builder.Connect(port, logs[name].get_input_port())
     ctrl_sizes = [ctrl.GetInputPort(n).size() for n in ("capture_point", "gait_phase")]
-    assert ctrl_sizes == [2, 8]
+    assert ctrl_sizes == [2, GAIT_PHASE_SIZE]
     diagram = builder.Build()
     sim = Simulator(diagram)
     sim.Initialize()
@@ -326,7 +351,7 @@ def test_params_validate_names_field():
         core.update(
             core.initial_state(),
             capture_point=[np.nan, 0.0],
-            gait_phase=[1.0, 1.0, 0.2, T_NOM, *F0, *FREF],
+            gait_phase=[1.0, 1.0, 0.2, T_NOM, *F0, *FREF, LEFT],
             step_displacement=np.zeros(2),
             cp_end_of_ssp=np.zeros(2),
         )

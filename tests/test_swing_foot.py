@@ -6,6 +6,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
+from systems.gait_phase import GAIT_PHASE_SIZE, LEFT, RIGHT
 from systems.swing_foot import SwingFootCore, SwingFootParams, SwingFootTrajectory
 
 DT = 0.0005
@@ -13,8 +14,9 @@ LEFT0, RIGHT0 = np.array([0.0, 0.1225]), np.array([0.0, -0.1225])
 FEET = np.concatenate([LEFT0, RIGHT0])
 
 
-def gait(t, k=1, T=0.6, ssp=True, fref=(0.0, -0.1225)):
-    return np.array([1.0 if ssp else 0.0, k, t, T, 0.0, 0.1225, *fref])
+def gait(t, k=1, T=0.6, ssp=True, fref=(0.0, -0.1225), side=LEFT):
+    """gait_phase of SSP k (default: left support, the right foot swings to fref)."""
+    return np.array([1.0 if ssp else 0.0, k, t, T, 0.0, side * 0.1225, *fref, side])
 
 
 def run_swing(core, schedule, n_end):
@@ -151,19 +153,21 @@ class _ScriptedGait(LeafSystem):
     def __init__(self, t_init=0.3, t_ssp=0.6, t_dsp=0.3):
         super().__init__()
         self._t = (t_init, t_ssp, t_dsp)
-        self.DeclareVectorOutputPort("gait_phase", 8, self._calc)
+        self.DeclareVectorOutputPort("gait_phase", GAIT_PHASE_SIZE, self._calc)
 
     def _calc(self, context, out: BasicVector):
         t_init, t_ssp, t_dsp = self._t
         t = context.get_time()
         if t < t_init:
-            out.SetFromVector([0, 0, t, t_ssp, 0, 0.1225, 0, -0.1225])
+            out.SetFromVector([0, 0, t, t_ssp, 0, 0.1225, 0, -0.1225, 0])
             return
         k, tau = divmod(t - t_init, t_ssp + t_dsp)
         k = int(k) + 1
         ssp = tau < t_ssp - 1e-12
-        sup_y = 0.1225 if k % 2 == 1 else -0.1225
-        out.SetFromVector([float(ssp), k, tau if ssp else tau - t_ssp, t_ssp, 0, sup_y, 0, -sup_y])
+        side = LEFT if k % 2 == 1 else RIGHT  # SSP 1: left support
+        sup_y = side * 0.1225
+        t_in = tau if ssp else tau - t_ssp
+        out.SetFromVector([float(ssp), k, t_in, t_ssp, 0, sup_y, 0, -sup_y, side])
 
 
 @pytest.mark.slow
@@ -178,7 +182,7 @@ def test_leaf_system_walk_in_place_holds_feet_in_dsp_and_support():
     for name in ("left_foot_pose", "right_foot_pose", "left_foot_velocity", "right_foot_velocity"):
         logs[name] = builder.AddSystem(VectorLogSink(swing.GetOutputPort(name).size(), DT))
         builder.Connect(swing.GetOutputPort(name), logs[name].get_input_port())
-    logs["gait"] = builder.AddSystem(VectorLogSink(8, DT))
+    logs["gait"] = builder.AddSystem(VectorLogSink(GAIT_PHASE_SIZE, DT))
     builder.Connect(gait_src.get_output_port(), logs["gait"].get_input_port())
     diagram = builder.Build()
     sim = Simulator(diagram)
@@ -200,6 +204,23 @@ def test_leaf_system_walk_in_place_holds_feet_in_dsp_and_support():
     assert data["left_foot_pose"][is_ssp & (k == 2), 2].max() == pytest.approx(0.06, abs=1e-4)
 
 
+def test_a_right_support_ssp_swings_the_left_foot():
+    """The swing foot is the one opposite the gait phase's support side, whatever the SSP
+    index: SSP 1 with the right foot in support (first_support: right) lifts the left foot."""
+    core = SwingFootCore(params=SwingFootParams())
+    target, T = np.array([0.05, 0.14]), 0.6
+    x = core.initial_state()
+    ev = []
+    for i in range(int(round(T / DT)) + 1):
+        g = gait(i * DT, k=1, T=T, fref=(0.0, 0.1225), side=RIGHT)
+        x = core.advance(x, g, target, T, FEET)
+        ev.append(core.evaluate(x, i * DT))
+    ev = np.array(ev)
+    assert ev[:, 2].max() == pytest.approx(0.06, abs=1e-4)  # the left foot lifts to the apex
+    np.testing.assert_allclose(ev[-1, 0:3], [*target, 0.0], atol=1e-12)  # and lands on F_des
+    np.testing.assert_allclose(ev[:, 10:13], np.tile([*RIGHT0, 0.0], (len(ev), 1)))  # support
+
+
 def test_bad_parameters_and_inputs_are_refused():
     with pytest.raises(ValueError, match="apex_height"):
         SwingFootParams(apex_height=0.2).validate()
@@ -211,6 +232,10 @@ def test_bad_parameters_and_inputs_are_refused():
         core.advance(x, gait(0.1) * np.nan, np.zeros(2), 0.6, FEET)
     with pytest.raises(ValueError, match="F_des"):
         core.advance(x, gait(0.1), np.array([np.nan, 0.0]), 0.6, FEET)
+    with pytest.raises(ValueError, match="support side"):  # an SSP needs a support foot
+        core.advance(x, gait(0.1, side=0.0), np.zeros(2), 0.6, FEET)
+    with pytest.raises(ValueError, match="gait_phase has 8 entries"):
+        core.advance(x, gait(0.1)[:8], np.zeros(2), 0.6, FEET)
 
 
 def test_long_late_extension_retimes_linearly_and_still_lands():

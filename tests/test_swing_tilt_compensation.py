@@ -10,6 +10,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 
 import models
+from systems.gait_phase import LEFT, RIGHT
 from systems.swing_tilt_compensation import (
     SwingTiltCompensation,
     SwingTiltCompensationParams,
@@ -82,26 +83,29 @@ def test_rotation_from_vector_matches_drake():
     np.testing.assert_allclose(rotation_from_vector(np.zeros(3)), np.eye(3))
 
 
+def _phase(ssp, k, t, support, t_ssp=0.6):
+    """gait_phase of SSP k (or the DSP after it) with the given support side (+1 / -1 / 0)."""
+    return [1.0 if ssp else 0.0, k, t, t_ssp, 0, 0, 0, 0, support]
+
+
 def test_weights_follow_the_swing_foot_and_fade():
     p = SwingTiltCompensationParams(enabled=True, gain=0.8, fade_in=0.1, fade_out=0.2)
-    gait = np.zeros(8)
-    gait[:3] = [1.0, 5.0, 0.05]  # SSP 5 (left support): right swings, half-way up the ramp
-    assert swing_weights(p, gait) == pytest.approx((0.0, 0.4))
-    gait[:3] = [1.0, 6.0, 0.3]  # SSP 6 (right support): left swings, ramp done
-    assert swing_weights(p, gait) == pytest.approx((0.8, 0.0))
-    gait[:3] = [0.0, 6.0, 0.05]  # DSP after SSP 6: the left foot has landed, fading out
-    assert swing_weights(p, gait) == pytest.approx((0.6, 0.0))
-    gait[:3] = [0.0, 6.0, 0.25]
-    assert swing_weights(p, gait) == (0.0, 0.0)
-    gait[:3] = [0.0, 0.0, 0.05]  # the initial DSP
-    assert swing_weights(p, gait) == (0.0, 0.0)
+    # SSP 5 (left support): right swings, half-way up the ramp
+    assert swing_weights(p, _phase(True, 5, 0.05, LEFT)) == pytest.approx((0.0, 0.4))
+    # SSP 6 (right support): left swings, ramp done
+    assert swing_weights(p, _phase(True, 6, 0.3, RIGHT)) == pytest.approx((0.8, 0.0))
+    # SSP 5 of a walk with first_support: right: the left foot swings
+    assert swing_weights(p, _phase(True, 5, 0.05, RIGHT)) == pytest.approx((0.4, 0.0))
+    # DSP after SSP 6: the left foot has landed, fading out
+    assert swing_weights(p, _phase(False, 6, 0.05, RIGHT)) == pytest.approx((0.6, 0.0))
+    assert swing_weights(p, _phase(False, 6, 0.25, RIGHT)) == (0.0, 0.0)
+    assert swing_weights(p, _phase(False, 0, 0.05, 0.0)) == (0.0, 0.0)  # the initial DSP
     late = SwingTiltCompensationParams(enabled=True, start_phase=0.5, fade_in=0.1)
-    gait[:4] = [1.0, 5.0, 0.25, 0.6]  # the ramp starts at 0.5 * T_ssp = 0.3 s
-    assert swing_weights(late, gait) == (0.0, 0.0)
-    gait[2] = 0.35
-    assert swing_weights(late, gait) == pytest.approx((0.0, 0.5))
+    # the ramp starts at 0.5 * T_ssp = 0.3 s
+    assert swing_weights(late, _phase(True, 5, 0.25, LEFT)) == (0.0, 0.0)
+    assert swing_weights(late, _phase(True, 5, 0.35, LEFT)) == pytest.approx((0.0, 0.5))
     off = SwingTiltCompensationParams(enabled=False)
-    assert swing_weights(off, [1.0, 5.0, 0.3, 0, 0, 0, 0, 0]) == (0.0, 0.0)
+    assert swing_weights(off, _phase(True, 5, 0.3, LEFT)) == (0.0, 0.0)
 
 
 def test_half_weight_is_half_the_rotation():
@@ -128,7 +132,7 @@ def test_system_reads_the_pelvis_from_the_plant_state():
     right = np.array([-0.1, -0.12, 0.05, 0.0, 0.0, 0.0])
     system.GetInputPort("left_foot_target").FixValue(ctx, left)
     system.GetInputPort("right_foot_target").FixValue(ctx, right)
-    system.GetInputPort("gait_phase").FixValue(ctx, [1.0, 5.0, 0.3, 0.6, 0, 0, 0, 0])
+    system.GetInputPort("gait_phase").FixValue(ctx, _phase(True, 5, 0.3, LEFT))
     system.GetInputPort("pelvis_orientation_target").FixValue(ctx, np.zeros(3))
     plant_ctx = plant.CreateDefaultContext()
     R_m = RollPitchYaw(0.02, -0.05, 0.01).ToRotationMatrix()

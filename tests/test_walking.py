@@ -267,18 +267,19 @@ def test_feedforward_mask_drops_the_stance_ankles():
     from models import ACTUATED_JOINT_NAMES as names
     from systems.velocity_feedforward import feedforward_mask
 
-    def kept(mode, phase):
-        mask = feedforward_mask(mode, np.array(phase + [0.0] * 6))
+    def kept(mode, phase):  # phase: SSP flag, SSP index, support side
+        mask = feedforward_mask(mode, np.array(phase[:2] + [0.0] * 6 + phase[2:]))
         return {n for n, m in zip(names, mask, strict=True) if m > 0.5}
 
     legs = {n for n in names if n[2:].startswith(("Hip", "Knee", "Ankle"))}
     left_ankles = {"L_AnklePitch_Joint", "L_AnkleRoll_Joint"}
     right_ankles = {"R_AnklePitch_Joint", "R_AnkleRoll_Joint"}
-    assert kept("legs_swing_ankle", [1, 3]) == legs - left_ankles  # SSP 3: left support
-    assert kept("legs_swing_ankle", [1, 4]) == legs - right_ankles
-    assert kept("legs_swing_ankle", [0, 4]) == legs - left_ankles - right_ankles  # DSP
-    assert kept("none", [1, 3]) == set()
-    assert len(kept("all", [0, 0])) == 33
+    assert kept("legs_swing_ankle", [1, 3, 1]) == legs - left_ankles  # SSP 3: left support
+    assert kept("legs_swing_ankle", [1, 4, -1]) == legs - right_ankles
+    assert kept("legs_swing_ankle", [1, 3, -1]) == legs - right_ankles  # first_support: right
+    assert kept("legs_swing_ankle", [0, 4, -1]) == legs - left_ankles - right_ankles  # DSP
+    assert kept("none", [1, 3, 1]) == set()
+    assert len(kept("all", [0, 0, 0])) == 33
 
 
 @pytest.mark.parametrize("mode, oscillates", [("all", True), ("legs_swing_ankle", False)])

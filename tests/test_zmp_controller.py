@@ -17,9 +17,11 @@ from systems.zmp_controller import (
 M, G = 95.6, 9.81
 LEFT, RIGHT = np.array([0.01, 0.1225]), np.array([-0.02, -0.1225])
 FEET = np.concatenate([LEFT, RIGHT])
-DSP = np.array([0.0, 4, 0.1, 0.6, 0.0, 0.1225, 0.0, -0.1225])  # DSP after SSP 4
-SSP_LEFT = np.array([1.0, 5, 0.2, 0.6, 0.0, 0.1225, 0.0, -0.1225])  # SSP 5: left support
-SSP_RIGHT = np.array([1.0, 4, 0.2, 0.6, 0.0, -0.1225, 0.0, 0.1225])  # SSP 4: right support
+DSP = np.array([0.0, 4, 0.1, 0.6, 0.0, 0.1225, 0.0, -0.1225, -1.0])  # DSP after SSP 4
+SSP_LEFT = np.array([1.0, 5, 0.2, 0.6, 0.0, 0.1225, 0.0, -0.1225, 1.0])  # SSP 5: left support
+SSP_RIGHT = np.array([1.0, 4, 0.2, 0.6, 0.0, -0.1225, 0.0, 0.1225, -1.0])  # SSP 4: right support
+# SSP 5 of a walk with first_support: right (odd SSPs are right support)
+SSP_RIGHT_ODD = np.array([1.0, 5, 0.2, 0.6, 0.0, -0.1225, 0.0, 0.1225, -1.0])
 H = 0.1585
 
 
@@ -56,7 +58,9 @@ def test_split_is_exact_off_the_segment_and_for_a_lagging_alpha():
     assert distribution_ratio(RIGHT - (LEFT - RIGHT), LEFT, RIGHT) == 0.0
 
 
-@pytest.mark.parametrize("gait, support", [(SSP_LEFT, "left"), (SSP_RIGHT, "right")])
+@pytest.mark.parametrize(
+    "gait, support", [(SSP_LEFT, "left"), (SSP_RIGHT, "right"), (SSP_RIGHT_ODD, "right")]
+)
 def test_ssp_puts_everything_on_the_support_foot(gait, support):
     core = ZmpControllerCore(params=ZmpControllerParams())
     a_s = LEFT if support == "left" else RIGHT
@@ -68,6 +72,23 @@ def test_ssp_puts_everything_on_the_support_foot(gait, support):
     assert f_s == pytest.approx(M * G) and f_w == 0.0
     np.testing.assert_array_equal(tau_w, 0.0)
     np.testing.assert_allclose(combined_cop(LEFT, RIGHT, f_l, f_r, tau_l, tau_r), p0, atol=1e-9)
+
+
+@pytest.mark.parametrize("gait, support", [(SSP_LEFT, "left"), (SSP_RIGHT_ODD, "right")])
+def test_ssp_ankle_admittance_acts_on_the_support_foot_only(gait, support):
+    """The same torque error on both ankles turns only the support foot of the gait phase."""
+    core = ZmpControllerCore(params=ZmpControllerParams())
+    a_s = LEFT if support == "left" else RIGHT
+    p0 = a_s + np.array([0.01, 0.0])
+    x = core.initial_state()
+    _, f_l, f_r, tau_l, tau_r = core.desired_loads(x, p0, gait, FEET)
+    err = np.array([5.0, -3.0])
+    x = core.update(
+        x, p0, gait, FEET, ankle_wrench(f_l, tau_l + err), ankle_wrench(f_r, tau_r + err)
+    )
+    turned, held = (x[2:4], x[4:6]) if support == "left" else (x[4:6], x[2:4])
+    assert np.all(np.abs(turned) > 0.0)
+    np.testing.assert_array_equal(held, 0.0)
 
 
 def test_alpha_low_pass_follows_the_first_order_closed_form():
