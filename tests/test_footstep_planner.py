@@ -22,6 +22,18 @@ def test_walk_in_place_schedule():
     assert push_start_time(g, ssp_index=5, fraction_left=0.7) == pytest.approx(5.9)
 
 
+@pytest.mark.parametrize("velocity_y", [0.0, 0.1])
+def test_right_first_schedule_is_the_mirrored_left_first_one(velocity_y):
+    left = plan_footsteps(GaitParams(n_steps=6, velocity_y=velocity_y))
+    right = plan_footsteps(GaitParams(n_steps=6, velocity_y=-velocity_y, first_support="right"))
+    np.testing.assert_array_equal(right.support_side, -left.support_side)
+    assert right.support_side[0] == -LEFT  # SSP 1: the right foot supports
+    mirror = np.array([1.0, -1.0])
+    for name in ("support_pos", "landing_pos", "lift_pos"):
+        np.testing.assert_allclose(getattr(right, name), getattr(left, name) * mirror, atol=1e-15)
+    np.testing.assert_array_equal(right.ssp_start_times(), left.ssp_start_times())
+
+
 def test_walking_forward_advances_with_target_velocity():
     g = GaitParams(velocity_x=0.1, n_steps=10)
     s = plan_footsteps(g)

@@ -5,6 +5,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from systems.footstep_planner import GaitParams
+from systems.gait_phase import LEFT, NO_SUPPORT, RIGHT, GaitPhase
 from systems.pattern_generator import (
     PatternGeneratorParams,
     SupportGeometry,
@@ -235,3 +236,59 @@ def test_an_early_touchdown_ends_the_ssp_and_the_landing_follows_the_foot(core):
     assert core.phase(off.update(st, t, measured_feet=feet, normal_forces=loaded).schedule, t)[0]
     with pytest.raises(ValueError, match="foot_normal_forces"):
         core.update(st, t, normal_forces=[np.nan, 0.0])
+
+
+@pytest.mark.parametrize("first, side1", [("left", LEFT), ("right", RIGHT)])
+def test_gait_phase_carries_the_planned_support_side(first, side1):
+    core = WalkingPattern(gait=GaitParams(first_support=first, n_steps=4), com_height=ZC)
+    st = core.initial_state()
+    s = core.nominal
+    assert s.support_side[0] == side1
+    initial = GaitPhase.from_vector(core.gait_phase(st, 1.0))
+    assert not initial.is_ssp and initial.ssp_index == 0 and initial.support_side == NO_SUPPORT
+    for k in range(1, 5):
+        start = s.ssp_start_time(k)
+        ssp = GaitPhase.from_vector(core.gait_phase(st, start + 0.3))
+        dsp = GaitPhase.from_vector(core.gait_phase(st, start + 0.6 + 0.1))
+        side = side1 if k % 2 == 1 else -side1  # the feet alternate from first_support
+        assert ssp.is_ssp and ssp.ssp_index == k and ssp.support_side == side
+        assert ssp.left_support == (side == LEFT) and ssp.swing_side == -side
+        # the support foot F0 of the SSP is on the side's foot
+        assert np.sign(ssp.support_foot[1]) == side
+        # the DSP after SSP k keeps SSP k's side (its swing foot has just landed)
+        assert not dsp.is_ssp and dsp.ssp_index == k and dsp.support_side == side
+
+
+def test_right_first_pattern_is_the_mirrored_left_first_one():
+    """The references, feet and MPC horizon of a right-first walk are the left-first ones
+    mirrored (y -> -y): the ZMP moves to the right foot in the initial DSP, the MPC's ZMP
+    bounds sit under the right sole in SSP 1 and the dF bounds open outward to the left."""
+    cores = {
+        f: WalkingPattern(gait=GaitParams(first_support=f), com_height=ZC)
+        for f in ("left", "right")
+    }
+    lc, rc = cores["left"], cores["right"]
+    ls, rs = lc.initial_state(), rc.initial_state()
+    t = np.arange(0.0, lc.nominal.end_time() + 1.0, 0.01)
+    (pl, xl), (pr, xr) = lc.evaluate(ls, t), rc.evaluate(rs, t)
+    np.testing.assert_allclose(pr[:, 0], pl[:, 0], atol=1e-12)
+    np.testing.assert_allclose(pr[:, 1], -pl[:, 1], atol=1e-12)
+    np.testing.assert_allclose(xr[:, 1], -xl[:, 1], atol=1e-12)
+    # at the end of the initial DSP the ZMP reference is on the right foot
+    np.testing.assert_allclose(rc.evaluate(rs, [rc.nominal.t_init])[0][0], [0.0, -0.1225])
+    geom = SupportGeometry()
+    for t0 in (1.5, 2.12 + 0.2, 2.12 + 0.65, 5.9):  # initial DSP, SSP 1, DSP, SSP 5
+        left, right = lc.feet(ls, t0), rc.feet(rs, t0)
+        np.testing.assert_allclose(right[0], left[1] * [1, -1], atol=1e-12)
+        hl, hr = lc.horizon(ls, t0, geom, 75, 0.02), rc.horizon(rs, t0, geom, 75, 0.02)
+        np.testing.assert_allclose(hr.zmp_lb[:, 0], hl.zmp_lb[:, 0], atol=1e-12)
+        np.testing.assert_allclose(hr.zmp_lb[:, 1], -hl.zmp_ub[:, 1], atol=1e-12)
+        np.testing.assert_allclose(hr.zmp_ub[:, 1], -hl.zmp_lb[:, 1], atol=1e-12)
+        np.testing.assert_array_equal(hr.s_lower[:, :, 1], hl.s_upper[:, :, 1])
+        np.testing.assert_array_equal(hr.s_lower[:, :, 0], hl.s_lower[:, :, 0])
+        np.testing.assert_allclose(hr.df_lb[:, 1], -hl.df_ub[:, 1], atol=1e-12)
+        np.testing.assert_allclose(hr.df_ub[:, 1], -hl.df_lb[:, 1], atol=1e-12)
+    # SSP 1 right support: the left foot swings, dF_1,y may go 0.12 m out (+y), 0.05 m in
+    hz = rc.horizon(rs, 2.12 + 0.2, geom, 75, 0.02)
+    np.testing.assert_allclose(hz.df_lb[0], [-0.2, -0.05])
+    np.testing.assert_allclose(hz.df_ub[0], [0.2, 0.12])
