@@ -45,7 +45,7 @@ def states():
         err = np.array([ex, ey])
         xi = xi_nom + err
         d_f = np.clip(err * math.exp(OMEGA * (T_NOM - t)) * 0.5, -0.15, 0.15)
-        gait = np.array([1.0, 5.0, t, T_NOM, *f0, *fref])
+        gait = np.array([1.0, 5.0, t, T_NOM, *f0, *fref, side])  # systems/gait_phase.py
         pinned = T_NOM if t > T_NOM - 0.1 else None
         out.append((gait, xi, d_f, xi_t + err * math.exp(OMEGA * (T_NOM - t)), pinned))
     return out
