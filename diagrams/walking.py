@@ -43,6 +43,7 @@ from diagrams.walking_scenario import WalkingScenario
 from systems.capture_point import cp_distance_outside
 from systems.com_trajectory import ComTrajectory
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
+from systems.gait_phase import GAIT_PHASE_SIZE, REFERENCE_LANDING
 from systems.meshcat_recording import MarkerRecorder, start_recording
 from systems.state_estimator import StateEstimatorSystem
 from systems.swing_foot import SwingFootTrajectory
@@ -144,7 +145,9 @@ def _add_markers(builder, meshcat, period, sub) -> None:
         est.GetOutputPort("zmp"),
         markers.add_point("measured_zmp", rgba=Rgba(0.9, 0.8, 0.1, 1), radius=0.02),
     )
-    planned = builder.AddNamedSystem("planned_step_select", MatrixGain(np.eye(8)[6:8]))
+    planned = builder.AddNamedSystem(
+        "planned_step_select", MatrixGain(np.eye(GAIT_PHASE_SIZE)[REFERENCE_LANDING])
+    )
     c(gen.GetOutputPort("gait_phase"), planned.get_input_port())
     c(
         planned.get_output_port(),

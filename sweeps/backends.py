@@ -25,6 +25,7 @@ from diagrams.methods import METHODS as METHOD_CLASSES
 from diagrams.methods import apply_method
 from sweeps.disturbance_polygon import SweepCase
 from sweeps.runner import SimulatorBackend, TrialResult
+from systems.gait_phase import GaitPhase
 from systems.push import Push
 
 METHODS = tuple(METHOD_CLASSES)
@@ -141,9 +142,10 @@ class LipmBackend(ScenarioBackend):
             if summary is not None:
                 err = cp - gen.GetOutputPort("cp_reference").Eval(g)
                 d = dsp.GetMyContextFromRoot(root)
-                phase = gen.GetOutputPort("gait_phase").Eval(g)
+                phase = GaitPhase.from_vector(gen.GetOutputPort("gait_phase").Eval(g))
                 upd = step.GetOutputPort("step_update").Eval(step.GetMyContextFromRoot(root))
-                shift = math.hypot(upd[0] - phase[6], upd[1] - phase[7]) if phase[0] > 0.5 else 0
+                fref = phase.reference_landing
+                shift = math.hypot(upd[0] - fref[0], upd[1] - fref[1]) if phase.is_ssp else 0
                 summary["max_cp_error"] = max(summary["max_cp_error"], math.hypot(*err))
                 t_dsp = float(dsp.GetOutputPort("dsp_time").Eval(d)[0])
                 summary["min_dsp_time"] = min(summary["min_dsp_time"], t_dsp)
