@@ -52,14 +52,20 @@ from systems.step_adjustment import SteppingController, SteppingParams
 from systems.validation import require_choice, require_in_range, require_positive
 from systems.zmp_mpc import ZmpMpcParams
 
-# CoM height [m] above the sole in the walking-ready pose: forward kinematics of
-# models/tocabi.urdf standing on both feet (``models.walking_ready_com_height()``, 0.8863 m; a test
-# keeps the two in agreement). A constant because the FK costs about 1 s per call.
-WALKING_READY_COM_HEIGHT = 0.886
+# The LIPM stands for TOCABI; its model is imported when a default scenario needs it.
 
 
 def _default_lipm() -> LipmParams:
-    return LipmParams(mass=95.6, com_height=WALKING_READY_COM_HEIGHT)
+    from models import TOCABI
+
+    # c_z: TOCABI's walking-ready CoM height (forward kinematics, 0.8863 m) to the millimetre
+    return LipmParams(mass=95.6, com_height=round(TOCABI.walking_ready_com_height(), 3))
+
+
+def _default_geometry() -> SupportGeometry:
+    from diagrams.tocabi_station import tocabi_support_geometry
+
+    return tocabi_support_geometry()
 
 
 @dataclass
@@ -69,7 +75,7 @@ class LipmScenario:
     method: str = "proposed"  # controller variant, a key of METHOD_CONTROLLERS
     gait: GaitParams = field(default_factory=GaitParams)
     pattern: PatternGeneratorParams = field(default_factory=PatternGeneratorParams)
-    geometry: SupportGeometry = field(default_factory=SupportGeometry)
+    geometry: SupportGeometry = field(default_factory=_default_geometry)
     mpc: CpMpcParams = field(default_factory=CpMpcParams)  # also Ts of every controller
     cp_feedback: CpFeedbackParams = field(default_factory=CpFeedbackParams)  # method 3
     zmp_mpc: ZmpMpcParams = field(default_factory=ZmpMpcParams)  # method 4

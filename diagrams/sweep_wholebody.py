@@ -16,13 +16,9 @@ the walk + ``stand_after_walk``) with ``simulate_until_fall``. Survived = the fa
 clears them after restoring the snapshot: its summary is of its own samples only (before,
 every trial after the first of a case also saw the earlier trials' samples).
 
-The whole-body IK keeps its Newton warm start and its velocity history in the Python object,
-not in the context; the snapshot copies them too (``WholeBodyIkSystem.memory``) and every
-trial restores them with the context, so each trial continues as the first one after
-``prepare_case`` does. Without that, a later trial got v = 0 from the IK for one tick and the
-previous trial's warm start: signals differed by about a millimetre, and near a survival
-limit that flipped outcomes (at 30 % left with the DSP scaler, 250 N fell branched and
-survived from t = 0). test_sweep_runner checks that repeated trials agree exactly.
+The whole-body IK keeps its Newton warm start and its velocity history in its discrete
+state, so restoring the snapshot restores them too and each trial continues as the first one
+after ``prepare_case`` does; test_sweep_runner checks that repeated trials agree exactly.
 
 Methods map to the same switches as on the LIPM (``apply_method``): the WalkingScenario has
 the same ``mpc``, ``stepping``, ``dsp_scaler`` and ``gait`` sub-configs.
@@ -66,7 +62,6 @@ class WholeBodySnapshot:
     fell_before_push: bool
     sim: object = None  # WalkingSimulation the trials reuse (its pelvis push is replaced)
     simulator: object = None  # Simulator of ``sim``
-    ik_memory: dict | None = None  # the IK's Python-side memory at push_start (see above)
 
 
 class WholeBodyBackend(ScenarioBackend):
@@ -133,7 +128,6 @@ class WholeBodyBackend(ScenarioBackend):
             fell_before_push=outcome.fell,
             sim=sim,
             simulator=simulator,
-            ik_memory=sim.systems["whole_body_ik"].memory(),
         )
 
     def _result(self, sim, root, outcome, t_push) -> TrialResult:
@@ -173,8 +167,6 @@ class WholeBodyBackend(ScenarioBackend):
         root = simulator.get_mutable_context()
         root.SetTimeStateAndParametersFrom(snapshot.context)
         root.SetAllCacheEntriesOutOfDate()  # the push changed outside the context
-        if snapshot.ik_memory is not None:
-            sim.systems["whole_body_ik"].restore_memory(snapshot.ik_memory)
         sim.clear_logs(root)  # the logs are not part of the restored state
         simulator.Initialize(InitializeParams(suppress_initialization_events=True))
         outcome = simulate_until_fall(

@@ -32,20 +32,28 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, Multiplexer
 
 import models
+from diagrams.robot_blocks import support_geometry
 from diagrams.scenario import Scenario
 from systems.fall_detector import FallDetector, SimulationOutcome, simulate_until_fall
 from systems.joint_pd import GravityCompensation, set_pd_gains
 from systems.meshcat_recording import MarkerRecorder, add_meshcat_visualizer, start_recording
+from systems.mpc_horizon import SupportGeometry
 from systems.push import PelvisPush, Push
 
+ROBOT = models.TOCABI  # the robot of this station
 # Gravity compensation resolves the feet wrenches at the sole centre below each ankle.
-SOLE_CENTRE_IN_FOOT = (0.5 * sum(models.SOLE_X_RANGE), 0.0, -models.ANKLE_HEIGHT)
+SOLE_CENTRE_IN_FOOT = (0.5 * sum(ROBOT.sole_x_range), 0.0, -ROBOT.ankle_height)
 # the support model of the gravity compensation (GravityCompensationCore keyword arguments)
 GRAVITY_SUPPORT_BODIES = dict(
-    base_body_name=models.PELVIS_BODY,
-    foot_body_names=(models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY),
+    base_body_name=ROBOT.pelvis_body,
+    foot_body_names=ROBOT.foot_bodies,
     sole_centre_in_foot=(SOLE_CENTRE_IN_FOOT, SOLE_CENTRE_IN_FOOT),
 )
+
+
+def tocabi_support_geometry() -> SupportGeometry:
+    """The MPC's support geometry with TOCABI's soles (the default of the scenarios)."""
+    return support_geometry(ROBOT)
 
 
 @dataclass

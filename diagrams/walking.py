@@ -43,6 +43,11 @@ from diagrams.balance_controller import (
     balance_horizon_samples,
     make_balance_controller,
 )
+from diagrams.robot_blocks import (
+    make_state_estimator,
+    make_velocity_feedforward,
+    make_whole_body_ik,
+)
 from diagrams.tocabi_station import TocabiStation, make_tocabi_station
 from diagrams.walking_scenario import WalkingScenario
 from systems.capture_point import cp_distance_outside
@@ -51,11 +56,9 @@ from systems.dsp_scaler import DspScaler
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
 from systems.meshcat_recording import MarkerRecorder, start_recording
 from systems.pattern_generator import WalkingPatternGenerator
-from systems.state_estimator import StateEstimatorSystem
 from systems.step_adjustment import SteppingController
 from systems.swing_foot import SwingFootTrajectory
 from systems.swing_tilt_compensation import SwingTiltCompensation
-from systems.velocity_feedforward import VelocityFeedforward
 from systems.whole_body_ik import WholeBodyIk, WholeBodyIkSystem, ik_for_standing
 from systems.zmp_controller import ZmpController
 
@@ -196,7 +199,8 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
         return sub[name]
 
     est = add(
-        "state_estimator", StateEstimatorSystem(plant=station.plant, params=s.state_estimator)
+        "state_estimator",
+        make_state_estimator(models.TOCABI, plant=station.plant, params=s.state_estimator),
     )
     gen = add(
         "pattern_generator",
@@ -221,7 +225,12 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     swing = add("swing_foot", SwingFootTrajectory(params=s.swing_foot))
     zmp = add("zmp_controller", ZmpController(params=s.zmp_controller))
     com = add("com_trajectory", ComTrajectory(params=s.com_trajectory))
-    ik = add("whole_body_ik", WholeBodyIkSystem(params=s.whole_body_ik))
+    ik_core = make_whole_body_ik(models.TOCABI, params=s.whole_body_ik)
+    q0 = standing_positions(s, ik_core)  # also the IK's first warm start
+    ik = add(
+        "whole_body_ik",
+        WholeBodyIkSystem(ik=ik_core, update_period=s.simulation.time_step, initial_positions=q0),
+    )
     c = b.Connect
     c(st.GetOutputPort("state"), est.GetInputPort("state"))
     c(st.GetOutputPort("contact_results"), est.GetInputPort("contact_results"))
@@ -262,7 +271,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
             "swing_tilt_compensation",
             SwingTiltCompensation(
                 plant=station.plant,
-                pelvis_body_name=models.PELVIS_BODY,
+                pelvis_body_name=models.TOCABI.pelvis_body,
                 params=s.swing_tilt_compensation,
             ),
         )
@@ -280,7 +289,10 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
         if tilt is not None:
             c(tilt.GetOutputPort(target), ik.GetInputPort(target))
     c(com.GetOutputPort("com_desired"), ik.GetInputPort("com_target"))
-    vff = add("velocity_feedforward", VelocityFeedforward(mode=s.velocity_feedforward))
+    vff = add(
+        "velocity_feedforward",
+        make_velocity_feedforward(models.TOCABI, mode=s.velocity_feedforward),
+    )
     c(ik.GetOutputPort("desired_state"), vff.GetInputPort("desired_state"))
     c(gen.GetOutputPort("gait_phase"), vff.GetInputPort("gait_phase"))
     c(vff.GetOutputPort("desired_state"), st.GetInputPort("desired_state"))
@@ -300,7 +312,6 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
         _add_markers(b, meshcat, s.visualization.publish_period, sub)
     diagram = b.Build()
     diagram.set_name("walking")
-    q0 = standing_positions(s, ik.ik)
     return WalkingSimulation(
         diagram=diagram,
         station=station,

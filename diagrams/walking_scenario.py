@@ -32,6 +32,7 @@ from pathlib import Path
 import models
 from diagrams.balance_controller import METHOD_CONTROLLERS
 from diagrams.scenario import Scenario, _unwrap_optional, load_typed_yaml
+from diagrams.tocabi_station import tocabi_support_geometry
 from systems.com_trajectory import ComTrajectoryParams
 from systems.cp_feedback import CpFeedbackParams
 from systems.cp_mpc import CpMpcParams
@@ -76,7 +77,7 @@ class WalkingScenario(Scenario):
     method: str = "proposed"
     gait: GaitParams = field(default_factory=GaitParams)
     pattern: PatternGeneratorParams = field(default_factory=PatternGeneratorParams)
-    geometry: SupportGeometry = field(default_factory=SupportGeometry)
+    geometry: SupportGeometry = field(default_factory=tocabi_support_geometry)
     mpc: CpMpcParams = field(default_factory=lambda: _default_mpc())
     cp_feedback: CpFeedbackParams = field(default_factory=CpFeedbackParams)  # method 3 [15]
     zmp_mpc: ZmpMpcParams = field(default_factory=ZmpMpcParams)  # method 4 [21]

@@ -2,7 +2,8 @@
 
 `models/tocabi.urdf` is written by `python -m models.generate_tocabi` (deterministic; a test
 checks that the committed file equals the generator output). This module is the API that the
-rest of the project codes against: names, sole geometry, parsing and the standing pose.
+rest of the project codes against: names, sole geometry, parsing and the standing pose, and
+`TOCABI`, the `models.robot_spec.RobotSpec` that the robot-specific builders pass to the blocks.
 
 Frames: the foot-link origin is the ankle (pitch and roll axes intersect there); the sole plane
 lies `ANKLE_HEIGHT` below it; the URDF also defines the frames "l_sole" / "r_sole" on the
@@ -14,9 +15,10 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
-from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.tree import ModelInstanceIndex
+
+from models.robot_spec import RobotSpec
 
 TOCABI_URDF: pathlib.Path = pathlib.Path(__file__).resolve().parent / "tocabi.urdf"
 MODEL_NAME = "tocabi"  # robot name inside the URDF (default model instance name)
@@ -179,53 +181,40 @@ def standing_initial_state(
     feet_midpoint_xy: tuple[float, float] = (0.0, 0.0),
     flat_tolerance: float = 1e-6,
 ) -> float:
-    """Puts TOCABI standing on the ground z = 0 in `plant_context`; returns the pelvis height [m].
-
-    Sets the joint angles (default: `walking_ready_joint_positions()`; joints missing from
-    `joint_positions` keep their value in the context), zero velocities, and a
-    floating-base pose with identity orientation whose x, y put the midpoint of the two sole
-    frames at `feet_midpoint_xy` and whose height (from forward kinematics) puts the lowest sole
-    contact point at z = 0. Raises ValueError if the soles are then not flat on the ground
-    (any contact point higher than `flat_tolerance` [m]).
-    """
-    q = walking_ready_joint_positions() if joint_positions is None else joint_positions
-    for joint_name, value in q.items():
-        if not np.isfinite(value):
-            raise ValueError(f"standing_initial_state: joint_positions[{joint_name!r}] = {value}")
-        plant.GetJointByName(joint_name, model_instance).set_angle(plant_context, float(value))
-    zero_v = np.zeros(plant.num_velocities(model_instance))
-    plant.SetVelocities(plant_context, model_instance, zero_v)
-    pelvis = plant.GetBodyByName(PELVIS_BODY, model_instance)
-    plant.SetFreeBodyPose(plant_context, pelvis, RigidTransform())
-    points = []
-    soles = []
-    for foot in (LEFT_FOOT_BODY, RIGHT_FOOT_BODY):
-        X_WF = plant.GetBodyByName(foot, model_instance).EvalPoseInWorld(plant_context)
-        points.append(X_WF.multiply(SOLE_CONTACT_POINTS_IN_FOOT.T).T)
-        soles.append(X_WF.multiply(np.array([0.0, 0.0, -ANKLE_HEIGHT])))
-    points = np.vstack(points)
-    mid = 0.5 * (soles[0] + soles[1])
-    offset = np.array(
-        [feet_midpoint_xy[0] - mid[0], feet_midpoint_xy[1] - mid[1], -points[:, 2].min()]
+    """Puts TOCABI standing on the ground z = 0 in `plant_context`; returns the pelvis height
+    [m]. `TOCABI.stand_on_ground` (see there); the default joint positions are
+    `walking_ready_joint_positions()`."""
+    return TOCABI.stand_on_ground(
+        plant,
+        plant_context,
+        model_instance,
+        joint_positions=joint_positions,
+        feet_midpoint_xy=feet_midpoint_xy,
+        flat_tolerance=flat_tolerance,
     )
-    height_spread = points[:, 2].max() - points[:, 2].min()
-    if height_spread > flat_tolerance:
-        raise ValueError(
-            "standing_initial_state: soles not flat on the ground for these joint positions "
-            f"(contact points span {height_spread:.2e} m in z > flat_tolerance {flat_tolerance})"
-        )
-    plant.SetFreeBodyPose(plant_context, pelvis, RigidTransform(offset))
-    return float(offset[2])
 
 
 def walking_ready_com_height() -> float:
-    """CoM height [m] above the soles of the model standing in the walking-ready pose (FK on a
-    private plant; about 1 s, so callers that need it often keep the value)."""
-    from pydrake.multibody.plant import MultibodyPlant
+    """CoM height [m] above the soles of TOCABI standing in the walking-ready pose (forward
+    kinematics, computed once per process: `TOCABI.walking_ready_com_height`)."""
+    return TOCABI.walking_ready_com_height()
 
-    plant = MultibodyPlant(0.0)
-    instance = add_tocabi(plant)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    standing_initial_state(plant, context, instance)
-    return float(plant.CalcCenterOfMassPositionInWorld(context)[2])
+
+# TOCABI as the blocks of systems/ see it (the robot-specific builders pass it to them).
+TOCABI = RobotSpec(
+    add_to_plant=add_tocabi,
+    pelvis_body=PELVIS_BODY,
+    left_foot_body=LEFT_FOOT_BODY,
+    right_foot_body=RIGHT_FOOT_BODY,
+    left_sole_frame=LEFT_SOLE_FRAME,
+    right_sole_frame=RIGHT_SOLE_FRAME,
+    actuated_joints=ACTUATED_JOINT_NAMES,
+    left_leg_joints=LEFT_LEG_JOINT_NAMES,
+    right_leg_joints=RIGHT_LEG_JOINT_NAMES,
+    sole_x_range=SOLE_X_RANGE,
+    sole_width=SOLE_WIDTH,
+    ankle_height=ANKLE_HEIGHT,
+    sole_contact_points=SOLE_CONTACT_POINTS_IN_FOOT,
+    walking_ready_pose=walking_ready_joint_positions(),
+    pelvis_height_guess=0.93,
+)

@@ -20,11 +20,14 @@ if TYPE_CHECKING:
 
 @dataclass
 class SupportGeometry:
-    """Sole geometry, ZMP margins (MPC bounds) and footstep-displacement (dF) bounds."""
+    """Sole geometry, ZMP margins (MPC bounds) and footstep-displacement (dF) bounds.
 
-    sole_x_back: float = 0.12  # sole extent behind the ankle [m]
-    sole_x_front: float = 0.18  # sole extent in front of the ankle [m]
-    sole_half_width: float = 0.065  # sole half width [m]
+    The sole extents have no default: they are the robot's (``for_sole`` builds them from a
+    robot description's sole x range and width)."""
+
+    sole_x_back: float  # sole extent behind the ankle [m]
+    sole_x_front: float  # sole extent in front of the ankle [m]
+    sole_half_width: float  # sole half width [m]
     margin_back: float = 0.03  # ZMP-bound margin at the heel [m] (published bound -0.09)
     margin_front: float = 0.06  # ZMP-bound margin at the toe [m] (published bound +0.12)
     margin_side: float = 0.015  # ZMP-bound margin at the sides [m] (bound +-0.05)
@@ -33,6 +36,18 @@ class SupportGeometry:
     step_dy_inward: float = 0.05  # dF_y bound towards the support foot [m] (leg collision)
     max_footsteps: int = 3  # m_max: dF variables per axis in the MPC [-]
     freeze_time: float = 0.1  # in the last part of an SSP dF_1 is pinned to the planned landing [s]
+
+    @classmethod
+    def for_sole(cls, x_range, width: float, **fields) -> "SupportGeometry":
+        """The geometry of a sole spanning ``x_range`` = (back < 0, front > 0) [m] along the
+        foot from the ankle and ``width`` [m] across it; the other fields as given in
+        ``fields`` or their defaults."""
+        return cls(
+            sole_x_back=-float(x_range[0]),
+            sole_x_front=float(x_range[1]),
+            sole_half_width=0.5 * float(width),
+            **fields,
+        )
 
     def validate(self, prefix: str = "geometry") -> None:
         for name in (

@@ -13,6 +13,11 @@ ground plane z = `ground_height`, and the contact flags (normal force > threshol
 Contact results: point pairs (SAP point contact of the sole spheres) and hydroelastic
 surfaces are both read; a foot is identified by its body index (point pairs) or by its
 collision geometry ids (hydroelastic). Deformable contacts are ignored.
+
+The robot comes in as constructor arguments: the names of the two foot bodies (left, right;
+their origins are the ankles) and `sole_point_depth`, the depth of the sole point below the
+ankle along the foot's z axis (the robot's ankle height; the swing-foot and IK reference
+point).
 """
 
 from dataclasses import dataclass
@@ -21,7 +26,6 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-import models
 from systems.capture_point import capture_point, natural_frequency
 from systems.validation import require_finite, require_nonnegative, require_positive
 
@@ -124,21 +128,33 @@ class StateEstimator:
 
     `plant` is the simulated MultibodyPlant (its body indices and geometry ids are what the
     contact results refer to); the estimator does kinematics on a private context of it.
+    `foot_bodies`: names of the (left, right) foot bodies, whose origins are the ankles;
+    `sole_point_depth`: the sole point below the ankle along the foot's z axis [m].
     `model_instance`: if given, the `state` vector is that instance's state and the CoM is that
     instance's; otherwise the whole plant's.
     """
 
-    def __init__(self, *, plant, params: StateEstimatorParams | None = None, model_instance=None):
+    def __init__(
+        self,
+        *,
+        plant,
+        foot_bodies: tuple[str, str],
+        sole_point_depth: float,
+        params: StateEstimatorParams | None = None,
+        model_instance=None,
+    ):
         self.params = params or StateEstimatorParams()
         self.params.validate()
+        require_nonnegative("sole_point_depth", sole_point_depth, unit="m")
+        if len(foot_bodies) != 2:
+            raise ValueError(f"foot_bodies: must name (left, right), got {foot_bodies!r}")
+        self.sole_point_depth = float(sole_point_depth)
         self.plant = plant
         self.omega = natural_frequency(self.params.com_height)
         self._ctx = plant.CreateDefaultContext()
         self._instance = model_instance
         self._instances = [model_instance] if model_instance is not None else None
-        self._feet = [
-            plant.GetBodyByName(n) for n in (models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY)
-        ]
+        self._feet = [plant.GetBodyByName(n) for n in foot_bodies]
         self._foot_index = [int(b.index()) for b in self._feet]
         self._foot_geoms = [set(plant.GetCollisionGeometriesForBody(b)) for b in self._feet]
         self.state_size = (
@@ -164,13 +180,14 @@ class StateEstimator:
 
     def ankle_and_sole_points(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """World positions of the foot-link origins (the ankle points) and of the sole points
-        (models.ANKLE_HEIGHT below the ankle along the foot's z axis: the swing-foot and IK
+        (`sole_point_depth` below the ankle along the foot's z axis: the swing-foot and IK
         reference point), each left then right; one pose evaluation per foot."""
         ankles, soles = [], []
+        depth = self.sole_point_depth
         for b in self._feet:
             X = self.plant.EvalBodyPoseInWorld(self._ctx, b)
             ankles.append(X.translation())
-            soles.append(X.translation() - models.ANKLE_HEIGHT * X.rotation().matrix()[:, 2])
+            soles.append(X.translation() - depth * X.rotation().matrix()[:, 2])
         return ankles, soles
 
     def foot_wrenches(self, contact_results, ankle_points) -> list[np.ndarray]:
@@ -279,11 +296,26 @@ class StateEstimatorSystem(LeafSystem):
     `normal_forces` (2: left, right contact normal force f_z [N]), `foot_positions` (4: left
     x, y, right x, y of the sole points, measured).
     All outputs come from one cache entry (computed once per state and contact results).
+    Constructor arguments as `StateEstimator`'s.
     """
 
-    def __init__(self, *, plant, params: StateEstimatorParams | None = None, model_instance=None):
+    def __init__(
+        self,
+        *,
+        plant,
+        foot_bodies: tuple[str, str],
+        sole_point_depth: float,
+        params: StateEstimatorParams | None = None,
+        model_instance=None,
+    ):
         LeafSystem.__init__(self)
-        self.estimator = StateEstimator(plant=plant, params=params, model_instance=model_instance)
+        self.estimator = StateEstimator(
+            plant=plant,
+            foot_bodies=foot_bodies,
+            sole_point_depth=sole_point_depth,
+            params=params,
+            model_instance=model_instance,
+        )
         self._state_port = self.DeclareVectorInputPort("state", self.estimator.state_size)
         self._contact_port = self.DeclareAbstractInputPort(
             "contact_results", plant.get_contact_results_output_port().Allocate()

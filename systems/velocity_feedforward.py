@@ -16,32 +16,73 @@ the feet in contact per the gait phase (the stance foot in an SSP; both feet in 
 "legs_without_ankles" drops every ankle; "all" keeps all; "none" drops all (published law).
 Waist, arms and head have v_des = 0 from the IK anyway.
 
-Ports of `VelocityFeedforward` (on-demand output, no state):
-- inputs: `desired_state` (66: q_des, v_des in models.ACTUATED_JOINT_NAMES order),
-  `gait_phase` (8, contract).
-- output: `desired_state` (66: q_des, v_des with the dropped entries set to 0).
+The joints come in by name (`FeedforwardJoints.from_names`): the actuated joints in the order
+of the desired state, the leg joints and each foot's ankle joints.
+
+Ports of `VelocityFeedforward` (on-demand output, no state), n actuated joints:
+- inputs: `desired_state` (2 n: q_des, v_des in `joint_names` order), `gait_phase` (8,
+  contract).
+- output: `desired_state` (2 n: q_des, v_des with the dropped entries set to 0).
 """
+
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-import models
 from systems.validation import require_choice
 
 MODES = ("none", "legs_without_ankles", "legs_swing_ankle", "all")
-_NAMES = models.ACTUATED_JOINT_NAMES
-_LEG = np.array([n in models.LEG_JOINT_NAMES for n in _NAMES], dtype=float)
-_ANKLE_L = np.array([n.startswith("L_Ankle") for n in _NAMES])
-_ANKLE_R = np.array([n.startswith("R_Ankle") for n in _NAMES])
 
 
-def feedforward_mask(mode: str, gait_phase) -> np.ndarray:
-    """(33,) 1.0 where v_des is kept, 0.0 where it is dropped (see the module docstring)."""
+@dataclass(frozen=True)
+class FeedforwardJoints:
+    """Where the leg and ankle joints sit in the actuated-joint vector."""
+
+    leg: np.ndarray  # (n,) 1.0 on the leg joints, 0.0 elsewhere [-]
+    left_ankle: np.ndarray  # (n,) bool, True on the left ankle joints [-]
+    right_ankle: np.ndarray  # (n,) bool, True on the right ankle joints [-]
+
+    @classmethod
+    def from_names(
+        cls,
+        joint_names: Sequence[str],
+        *,
+        leg_joints: Sequence[str],
+        left_ankle_joints: Sequence[str],
+        right_ankle_joints: Sequence[str],
+    ) -> "FeedforwardJoints":
+        """Index sets of `joint_names` (the order of the desired state); every leg and ankle
+        joint must be one of them, and the ankle joints leg joints."""
+        names = list(joint_names)
+        for field_name, group in (
+            ("leg_joints", leg_joints),
+            ("left_ankle_joints", left_ankle_joints),
+            ("right_ankle_joints", right_ankle_joints),
+        ):
+            unknown = [n for n in group if n not in names]
+            if unknown:
+                raise ValueError(
+                    f"velocity_feedforward.{field_name}: not in joint_names: {unknown}"
+                )
+            if field_name != "leg_joints" and not set(group) <= set(leg_joints):
+                raise ValueError(f"velocity_feedforward.{field_name}: must be leg joints")
+        return cls(
+            leg=np.array([n in leg_joints for n in names], dtype=float),
+            left_ankle=np.array([n in left_ankle_joints for n in names]),
+            right_ankle=np.array([n in right_ankle_joints for n in names]),
+        )
+
+
+def feedforward_mask(mode: str, gait_phase, joints: FeedforwardJoints) -> np.ndarray:
+    """(n,) 1.0 where v_des is kept, 0.0 where it is dropped (see the module docstring)."""
     require_choice("velocity_feedforward", mode, MODES)
+    _LEG, _ANKLE_L, _ANKLE_R = joints.leg, joints.left_ankle, joints.right_ankle
     if mode == "none":
-        return np.zeros(len(_NAMES))
+        return np.zeros(len(_LEG))
     if mode == "all":
-        return np.ones(len(_NAMES))
+        return np.ones(len(_LEG))
     mask = _LEG.copy()
     if mode == "legs_without_ankles":
         mask[_ANKLE_L | _ANKLE_R] = 0.0
@@ -54,13 +95,28 @@ def feedforward_mask(mode: str, gait_phase) -> np.ndarray:
 
 
 class VelocityFeedforward(LeafSystem):
-    """See the module docstring."""
+    """See the module docstring. `joint_names`: the actuated joints in desired-state order;
+    `leg_joints`, `left_ankle_joints`, `right_ankle_joints`: names among them."""
 
-    def __init__(self, *, mode: str = "legs_swing_ankle"):
+    def __init__(
+        self,
+        *,
+        mode: str,
+        joint_names: Sequence[str],
+        leg_joints: Sequence[str],
+        left_ankle_joints: Sequence[str],
+        right_ankle_joints: Sequence[str],
+    ):
         super().__init__()
         require_choice("velocity_feedforward", mode, MODES)
         self.mode = mode
-        n = len(_NAMES)
+        self.joints = FeedforwardJoints.from_names(
+            joint_names,
+            leg_joints=leg_joints,
+            left_ankle_joints=left_ankle_joints,
+            right_ankle_joints=right_ankle_joints,
+        )
+        n = len(joint_names)
         self._n = n
         self._in = self.DeclareVectorInputPort("desired_state", 2 * n)
         self._gait = self.DeclareVectorInputPort("gait_phase", 8)
@@ -68,5 +124,5 @@ class VelocityFeedforward(LeafSystem):
 
     def _calc(self, context, output):
         x = np.array(self._in.Eval(context), dtype=float)
-        x[self._n :] *= feedforward_mask(self.mode, self._gait.Eval(context))
+        x[self._n :] *= feedforward_mask(self.mode, self._gait.Eval(context), self.joints)
         output.SetFromVector(x)

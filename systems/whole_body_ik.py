@@ -8,7 +8,8 @@ orientation (3)] over 18 DOFs [floating base (6), 12 leg joints]. Waist, arms an
 at their posture; the floating-base pose is a by-product (it is what the feet imply).
 
 Method: damped least squares (Levenberg-Marquardt flavoured Newton) on Drake Jacobians of a
-PRIVATE MultibodyPlant (continuous, no SceneGraph) and one reused context:
+PRIVATE MultibodyPlant (continuous, no SceneGraph; the robot added by the plant factory passed
+in) and one reused context:
     dv = J^T (J J^T + lambda^2 I)^-1 e,    q <- q + N(q) dv,  quaternion renormalised,
 with J built from CalcJacobianCenterOfMassTranslationalVelocity and CalcJacobianSpatialVelocity
 (JacobianWrtVariable.kV; world frame; rows [angular; translational]), N(q) from
@@ -21,25 +22,29 @@ the previous solution and runs at most `max_iterations_per_tick` steps (more, up
 `max_iterations_catch_up`, on the first call or while a large residual keeps shrinking).
 
 Foot target convention (ports `left_foot_target` / `right_foot_target`, 6 each):
-[x, y, z, roll, pitch, yaw] of the foot's SOLE POINT, the point `sole_point_depth` (default the
-model's ANKLE_HEIGHT, 0.1585 m) below the foot-link origin along the foot's z axis, i.e. the
-sole directly under the ankle; z = 0 means the sole is on the ground. Orientation is Drake's
-RollPitchYaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of the foot link in world. Set
-`sole_point_depth = 0` to target the ankle (foot-link origin) instead.
+[x, y, z, roll, pitch, yaw] of the foot's SOLE POINT, the point `sole_point_depth` (the
+robot's ankle height, e.g. TOCABI's 0.1585 m) below the foot-link origin along the foot's z
+axis, i.e. the sole directly under the ankle; z = 0 means the sole is on the ground.
+Orientation is Drake's RollPitchYaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of the foot link in world.
+With `sole_point_depth = 0` the ankle (foot-link origin) is the target instead.
+
+The robot comes in as constructor arguments (`WholeBodyIk`): a plant factory (adds the robot
+to a MultibodyPlant, returns its model instance), the pelvis (floating base) and foot body
+names, the actuated joints in actuator order, the 12 leg joints (left leg then right), the two
+knees, the upper-body posture and the sole-point depth.
 """
 
-import copy
 import logging
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
 
-import models
 from systems.validation import require_finite, require_nonnegative, require_positive
 
 _LOG = logging.getLogger(__name__)
@@ -63,7 +68,6 @@ class WholeBodyIkParams:
     error_damping: float = 1.0  # adds error_damping * |e|^2 to the damping (LM) [-]
     max_step: float = 0.3  # largest norm of one Newton step dv (line-limited) [rad, m]
     min_knee_angle: float = 0.05  # knees never straighter than this (no back-bent knee) [rad]
-    sole_point_depth: float = models.ANKLE_HEIGHT  # foot target point below foot-link origin [m]
     velocity_from_finite_difference: bool = True  # desired v = dq/dt of solutions (else zero)
     max_finite_difference_dt: float = 0.02  # longer gaps (or time going back) give v = 0 [s]
 
@@ -74,7 +78,7 @@ class WholeBodyIkParams:
             "max_finite_difference_dt",
         ):  # fmt: skip
             require_positive(f"{prefix}.{name}", getattr(self, name))
-        for name in ("error_damping", "min_knee_angle", "sole_point_depth"):
+        for name in ("error_damping", "min_knee_angle"):
             require_nonnegative(f"{prefix}.{name}", getattr(self, name))
 
 
@@ -139,55 +143,81 @@ def rpy_to_matrix(rpy) -> np.ndarray:
 
 
 class WholeBodyIk:
-    """Newton / damped-least-squares IK on a private TOCABI plant (see module docstring).
+    """Newton / damped-least-squares IK on a private plant of the robot (see module docstring).
 
-    `solve(targets, q_warm)` returns (q_joints, info) with q_joints the 33 actuated joint
-    angles in `models.ACTUATED_JOINT_NAMES` order (upper body = posture) and info a dict with
-    `q` (the full generalized positions, base included, to warm-start the next call),
-    `iterations`, `position_error` [m], `orientation_error` [rad] (max abs over rows, evaluated
-    at the returned q) and `converged`.
+    Robot: `add_robot(plant)` adds it to a MultibodyPlant (before Finalize) and returns its
+    model instance; `pelvis_body` is its floating base, `foot_bodies` (left, right) the bodies
+    whose origins are the ankles; `actuated_joints` (all, in actuator order: the order of
+    q_joints), `leg_joints` (12: left hip yaw, roll, pitch, knee, ankle pitch, roll, then the
+    right leg; the joints the IK moves), `knee_joints` (kept at least `min_knee_angle`);
+    `posture` (angles of `actuated_joints` [rad]: the upper body is held there);
+    `sole_point_depth` (foot target point below the ankle [m]); `pelvis_height_guess` (pelvis
+    height above the soles of the cold-start guess [m]).
+
+    `solve(targets, q_warm)` returns (q_joints, info) with q_joints the actuated joint angles
+    in `actuated_joints` order (upper body = posture) and info a dict with `q` (the full
+    generalized positions, base included, to warm-start the next call), `iterations`,
+    `position_error` [m], `orientation_error` [rad] (max abs over rows, evaluated at the
+    returned q) and `converged`.
     """
 
-    def __init__(self, *, params: WholeBodyIkParams | None = None, posture=None):
+    def __init__(
+        self,
+        *,
+        add_robot: Callable[[MultibodyPlant], object],
+        pelvis_body: str,
+        foot_bodies: tuple[str, str],
+        actuated_joints: Sequence[str],
+        leg_joints: Sequence[str],
+        knee_joints: Sequence[str],
+        posture,
+        sole_point_depth: float,
+        pelvis_height_guess: float,
+        params: WholeBodyIkParams | None = None,
+    ):
         self.params = params or WholeBodyIkParams()
         self.params.validate()
+        require_nonnegative("sole_point_depth", sole_point_depth, unit="m")
+        require_positive("pelvis_height_guess", pelvis_height_guess, unit="m")
+        if len(leg_joints) != 12:
+            raise ValueError(f"leg_joints: must name 12 joints (6 per leg), got {len(leg_joints)}")
+        unknown = [n for n in knee_joints if n not in leg_joints]
+        if unknown:
+            raise ValueError(f"knee_joints: {unknown} are not in leg_joints")
         plant = MultibodyPlant(0.0)
-        models.add_tocabi(plant, name="tocabi")
+        add_robot(plant)
         plant.Finalize()
         self.plant = plant
         self._ctx = plant.CreateDefaultContext()
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
         self._W = plant.world_frame()
-        pelvis = plant.GetBodyByName(models.PELVIS_BODY)
+        pelvis = plant.GetBodyByName(pelvis_body)
         if not pelvis.is_floating_base_body():
             raise RuntimeError("WholeBodyIk needs a floating pelvis")
         self._pelvis = pelvis
         self._qb = pelvis.floating_positions_start()  # quaternion wxyz then xyz
         vb = pelvis.floating_velocities_start_in_v()
-        self._lfoot = plant.GetBodyByName(models.LEFT_FOOT_BODY)
-        self._rfoot = plant.GetBodyByName(models.RIGHT_FOOT_BODY)
-        self._p_sole_F = np.array([0.0, 0.0, -self.params.sole_point_depth])
-        joints = [plant.GetJointByName(n) for n in models.ACTUATED_JOINT_NAMES]
+        self._lfoot = plant.GetBodyByName(foot_bodies[0])
+        self._rfoot = plant.GetBodyByName(foot_bodies[1])
+        self._p_sole_F = np.array([0.0, 0.0, -float(sole_point_depth)])
+        self._pelvis_height_guess = float(pelvis_height_guess)
+        joints = [plant.GetJointByName(n) for n in actuated_joints]
         self._act_q = np.array([j.position_start() for j in joints])
-        legs = [plant.GetJointByName(n) for n in models.LEG_JOINT_NAMES]
+        legs = [plant.GetJointByName(n) for n in leg_joints]
         self._sel_v = np.concatenate([np.arange(vb, vb + 6), [j.velocity_start() for j in legs]])
         self._leg_q = np.array([j.position_start() for j in legs])
         self._leg_lower = np.array([j.position_lower_limits()[0] for j in legs])
         self._leg_upper = np.array([j.position_upper_limits()[0] for j in legs])
-        for i, name in enumerate(models.LEG_JOINT_NAMES):
-            if "Knee" in name:
+        for i, name in enumerate(leg_joints):
+            if name in knee_joints:
                 self._leg_lower[i] = max(self._leg_lower[i], self.params.min_knee_angle)
-        if posture is None:  # the walking-ready pose, arms "front"
-            ready = models.walking_ready_joint_positions()
-            posture = [ready[n] for n in models.ACTUATED_JOINT_NAMES]
         posture = np.asarray(posture, dtype=float)
         if posture.shape != (len(joints),):
             raise ValueError(f"posture has shape {posture.shape}: must be ({len(joints)},)")
         require_finite("posture", posture)
         self.posture = posture
-        upper = [
-            i for i, n in enumerate(models.ACTUATED_JOINT_NAMES) if n not in models.LEG_JOINT_NAMES
-        ]
+        self.num_actuated = len(joints)
+        upper = [i for i, n in enumerate(actuated_joints) if n not in leg_joints]
         self._upper_q = self._act_q[upper]
         self._upper_posture = posture[upper]
         self._q_default = plant.GetPositions(self._ctx).copy()
@@ -203,7 +233,7 @@ class WholeBodyIk:
         self._com = np.zeros(3)
         self._R = [np.eye(3)] * 3  # left foot, right foot, pelvis rotations
         self._p = [np.zeros(3)] * 2  # left, right sole points
-        self._q_last = None  # warm start (a cache, see WholeBodyIkSystem)
+        self._q_last = None  # warm start of `solve` calls without q_warm
         self.total_iterations = 0
 
     # ---- kinematics -----------------------------------------------------------------------
@@ -213,7 +243,8 @@ class WholeBodyIk:
         p_mid = 0.5 * (targets.left_foot[:3] + targets.right_foot[:3])
         yaw = float(targets.pelvis_rpy[2])
         q[self._qb : self._qb + 4] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
-        q[self._qb + 4 : self._qb + 7] = [targets.com[0], targets.com[1], p_mid[2] + 0.93]
+        z = p_mid[2] + self._pelvis_height_guess
+        q[self._qb + 4 : self._qb + 7] = [targets.com[0], targets.com[1], z]
         return q
 
     def _evaluate(self, q: np.ndarray) -> None:
@@ -340,15 +371,14 @@ def ik_for_standing(
     com_height: float,
     foot_y: float = 0.1225,
     com_xy=(0.0, 0.0),
-    ik: WholeBodyIk | None = None,
+    ik: WholeBodyIk,
 ):
     """Solve the standing pose for a CoM height above the ground (soles flat at z = 0).
 
-    Returns (q_joints (33, ACTUATED_JOINT_NAMES order), q_full (plant q, floating base
-    included: a ready initial state for a plant built with `models.add_tocabi`), info).
+    Returns (q_joints (the IK's actuated joints), q_full (plant q, floating base included: a
+    ready initial state for a plant built with the same plant factory), info).
     Raises RuntimeError if the target is unreachable (e.g. a CoM height the legs cannot reach).
     """
-    ik = ik or WholeBodyIk()
     targets = standing_targets(com_height=com_height, foot_y=foot_y, com_xy=com_xy)
     q_joints, info = ik.solve(targets, ik.initial_guess(targets), max_iterations=100)
     if not info["converged"]:
@@ -360,35 +390,51 @@ def ik_for_standing(
 
 
 class WholeBodyIkSystem(LeafSystem):
-    """LeafSystem adapter of `WholeBodyIk` (on-demand output, no state).
+    """LeafSystem adapter of `WholeBodyIk`: output on demand, memory in the Context.
 
     Inputs (world frame): `com_target` (3: c^des x, y, z [m]); `left_foot_target`,
     `right_foot_target` (6 each: sole point x, y, z [m], roll, pitch, yaw [rad], see module
     docstring); `pelvis_orientation_target` (3: roll, pitch, yaw [rad]; upright = 0, 0, yaw).
-    Outputs: `desired_state` (66: the 33 joint positions then the 33 joint velocities, in
-    `models.ACTUATED_JOINT_NAMES` order; waist, arms, head at the posture with zero velocity;
-    leg velocities are the finite difference of successive solutions in time);
-    `ik_status` (3: Newton iterations of this solve, max position error [m], max orientation
-    error [rad]).
+    Outputs: `desired_state` (2 n: the n actuated joint positions then their velocities, in
+    the IK's `actuated_joints` order; the upper body at the posture with zero velocity; leg
+    velocities are the finite difference of successive solutions in time); `ik_status` (3:
+    Newton iterations of this solve, max position error [m], max orientation error [rad]).
 
-    Why the warm start adds no delay: the output at time t is the IK of the inputs at time t.
-    The previous solution (kept in a mutable member, i.e. a cache) is only the Newton starting
-    point; it changes how many iterations are needed, not which configuration is returned
-    (to the tolerance). No discrete state or periodic update is involved, so nothing is
-    sampled and held. The result itself is a Drake cache entry (depends on the four inputs and
-    time), so several reads in one step solve once. If time goes backwards (a new simulation,
-    or a branch from a saved context) the velocity history is dropped (v = 0 for that call)
-    and the large residual triggers the catch-up iteration budget, unless the branch restores
-    the history with the context (:meth:`memory`, :meth:`restore_memory`; the sweeps do).
-    To start a simulation consistently, `_, q0, _ = ik_for_standing(com_height=...,
-    ik=system.ik)` both primes the warm start and gives the plant's initial q (same model, so
-    the same q layout).
+    Memory (one discrete state vector, updated every `update_period`, the plant step): the
+    Newton warm start (full q of the latest stored solve) and the velocity history (times and
+    joint angles of the last two stored solves). Cloning or restoring a Context branches the
+    IK with it. The default warm start is `initial_positions` (the plant's initial q, e.g. from
+    `ik_for_standing` with the same IK); without it the first solve cold-starts from
+    `WholeBodyIk.initial_guess` with the catch-up iteration budget.
+
+    Why the warm start adds no delay: the output at time t is the IK of the inputs at time t;
+    the stored solve (of the previous tick) is only the Newton starting point. It changes how
+    many iterations are needed, not which configuration is returned (to the tolerance). The
+    periodic update at t stores what the output computed at t: both read one cache entry
+    (inputs, time and memory), so each tick solves once. The desired velocity is
+    (q(t) - q(t_p)) / (t - t_p) with t_p the latest stored solve before t; 0 on the first
+    solve, when time went back (a new simulation from an old context) or when t - t_p exceeds
+    `max_finite_difference_dt`.
     """
 
-    def __init__(self, *, params: WholeBodyIkParams | None = None, posture=None):
+    def __init__(self, *, ik: WholeBodyIk, update_period: float, initial_positions=None):
         LeafSystem.__init__(self)
-        self.ik = WholeBodyIk(params=params, posture=posture)
-        self._n = len(models.ACTUATED_JOINT_NAMES)
+        require_positive("update_period", update_period, unit="s")
+        self.ik = ik
+        n, nq = ik.num_actuated, ik.plant.num_positions()
+        self._n = n
+        memory = np.full(2 + n + nq, np.nan)  # [t_cur, t_prev, q_prev (n), warm start (nq)]
+        if initial_positions is not None:
+            q0 = np.asarray(initial_positions, dtype=float)
+            if q0.shape != (nq,):
+                raise ValueError(f"initial_positions has shape {q0.shape}: must be ({nq},)")
+            require_finite("initial_positions", q0)
+            memory[2 + n :] = q0
+        self._q_prev = slice(2, 2 + n)
+        self._warm = slice(2 + n, 2 + n + nq)
+        self._memory_in_out = slice(2 * n + 3, 2 * n + 3 + memory.size)
+        self._memory = self.DeclareDiscreteState(BasicVector(memory))
+        self.DeclarePeriodicDiscreteUpdateEvent(update_period, 0.0, self._store_memory)
         self._ports = [
             self.DeclareVectorInputPort(name, size)
             for name, size in (
@@ -398,7 +444,8 @@ class WholeBodyIkSystem(LeafSystem):
                 ("pelvis_orientation_target", 3),
             )
         ]
-        tickets = {port.ticket() for port in self._ports} | {self.time_ticket()}
+        tickets = {port.ticket() for port in self._ports}
+        tickets |= {self.time_ticket(), self.discrete_state_ticket(self._memory)}
         self._cache = self.DeclareCacheEntry(
             "whole-body IK solution",
             ValueProducer(
@@ -407,58 +454,56 @@ class WholeBodyIkSystem(LeafSystem):
             tickets,
         )
         self.DeclareVectorOutputPort(
-            "desired_state", 2 * self._n, self._calc_desired_state, {self._cache.ticket()}
+            "desired_state", 2 * n, self._calc_desired_state, {self._cache.ticket()}
         )
         self.DeclareVectorOutputPort("ik_status", 3, self._calc_status, {self._cache.ticket()})
-        self._t_cur, self._q_cur, self._t_prev, self._q_prev = None, None, None, None
 
     def _calc_solution(self, context, value) -> None:
-        """[desired_state (66), ik_status (3)] from the inputs at this context's time."""
+        """[desired_state (2 n), ik_status (3), memory after this solve] at this context."""
         t = context.get_time()
         x_in = np.concatenate([port.Eval(context) for port in self._ports])
         targets = IkTargets(
             com=x_in[0:3], left_foot=x_in[3:9], right_foot=x_in[9:15], pelvis_rpy=x_in[15:18]
         )
-        q_joints, info = self.ik.solve(targets)
-        if self._t_cur is not None and t > self._t_cur:
-            self._t_prev, self._q_prev = self._t_cur, self._q_cur
-        elif self._t_cur is not None and t < self._t_cur:
-            self._t_prev, self._q_prev = None, None
-        self._t_cur, self._q_cur = t, q_joints
+        memory = context.get_discrete_state(self._memory).get_value()
+        t_cur, q_warm = memory[0], memory[self._warm]
+        ik, p = self.ik, self.ik.params
+        if np.isnan(q_warm[0]):  # no warm start: cold guess, catch-up budget
+            guess = ik.initial_guess(targets)
+            q_joints, info = ik.solve(targets, guess, max_iterations=p.max_iterations_catch_up)
+        else:
+            q_joints, info = ik.solve(targets, q_warm)
+        if t > t_cur:  # the stored solve is the previous one (False while t_cur is NaN)
+            t_prev, q_prev = t_cur, q_warm[ik._act_q]
+        elif t < t_cur:  # time went back: no history
+            t_prev, q_prev = math.nan, np.full(self._n, np.nan)
+        else:  # same instant as the stored solve, or no stored solve
+            t_prev, q_prev = memory[1], memory[self._q_prev]
         n = self._n
-        out = np.zeros(2 * n + 3)
+        out = np.empty(2 * n + 3 + memory.size)
         out[:n] = q_joints
-        p = self.ik.params
-        if p.velocity_from_finite_difference and self._t_prev is not None:
-            dt = t - self._t_prev
+        out[n : 2 * n] = 0.0
+        if p.velocity_from_finite_difference and not math.isnan(t_prev):
+            dt = t - t_prev
             if 0.0 < dt <= p.max_finite_difference_dt:
-                out[n : 2 * n] = (q_joints - self._q_prev) / dt
-        out[2 * n :] = [info["iterations"], info["position_error"], info["orientation_error"]]
+                out[n : 2 * n] = (q_joints - q_prev) / dt
+        out[2 * n : 2 * n + 3] = [
+            info["iterations"], info["position_error"], info["orientation_error"],
+        ]  # fmt: skip
+        m = self._memory_in_out.start
+        out[m : m + 2] = [t, t_prev]
+        out[m + 2 : m + 2 + n] = q_prev
+        out[m + 2 + n :] = info["q"]
         value.set_value(out)
 
-    def memory(self) -> dict:
-        """A copy of the Python-side memory that is not in the Context: the velocity history
-        (last two solutions and their times) and the Newton warm start. A simulation branched
-        from a saved Context continues exactly when this is restored with it."""
-        return copy.deepcopy(
-            dict(
-                t_cur=self._t_cur,
-                q_cur=self._q_cur,
-                t_prev=self._t_prev,
-                q_prev=self._q_prev,
-                q_last=self.ik._q_last,
-            )
-        )
-
-    def restore_memory(self, memory: dict) -> None:
-        """Undo to a :meth:`memory` copy (the copy itself is not kept, so it can be reused)."""
-        m = copy.deepcopy(memory)
-        self._t_cur, self._q_cur = m["t_cur"], m["q_cur"]
-        self._t_prev, self._q_prev = m["t_prev"], m["q_prev"]
-        self.ik._q_last = m["q_last"]
+    def _store_memory(self, context, discrete_state) -> EventStatus:
+        """The periodic update: keep what the output computed at this context."""
+        memory = self._cache.Eval(context)[self._memory_in_out]
+        discrete_state.get_mutable_vector(self._memory).SetFromVector(memory)
+        return EventStatus.Succeeded()
 
     def _calc_desired_state(self, context, output) -> None:
         output.SetFromVector(self._cache.Eval(context)[: 2 * self._n])
 
     def _calc_status(self, context, output) -> None:
-        output.SetFromVector(self._cache.Eval(context)[2 * self._n :])
+        output.SetFromVector(self._cache.Eval(context)[2 * self._n : 2 * self._n + 3])

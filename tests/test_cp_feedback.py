@@ -9,11 +9,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
+from diagrams.tocabi_station import tocabi_support_geometry
 from systems.capture_point import cp_end_of_step
 from systems.cp_feedback import CpFeedback, CpFeedbackController, CpFeedbackParams
 from systems.footstep_planner import GaitParams
 from systems.lipm_plant import LipmParams, LipmPlant
-from systems.mpc_horizon import MpcHorizon, SupportGeometry
+from systems.mpc_horizon import MpcHorizon
 from systems.pattern_generator import WalkingPattern
 
 ZC = 0.886
@@ -51,7 +52,7 @@ def standing_horizon(p0, *, half_width=1.0, t_ssp_end=0.5, n=75, ts=0.02, m=3) -
 @pytest.mark.parametrize("t0", [1.0, 2.5, 3.3, 5.9, 6.4, 14.5])
 def test_cp_on_reference_gives_reference_zmp(pattern, t0):
     core, st = pattern
-    hz = core.horizon(st, t0, SupportGeometry(), 75, 0.02)
+    hz = core.horizon(st, t0, tocabi_support_geometry(), 75, 0.02)
     _, xi_ref = core.evaluate(st, [t0])
     fb = CpFeedback(params=CpFeedbackParams(), com_height=ZC)
     # the reference recovered from the horizon is the pattern's CP at t0
@@ -95,7 +96,7 @@ def test_closed_loop_cp_error_decays_at_rate_k():
 
 def test_large_cp_error_is_clipped_to_the_current_zmp_bounds(pattern):
     core, st = pattern
-    hz = core.horizon(st, 5.9, SupportGeometry(), 75, 0.02)
+    hz = core.horizon(st, 5.9, tocabi_support_geometry(), 75, 0.02)
     fb = CpFeedback(params=CpFeedbackParams(), com_height=ZC)
     xi_ref0 = fb.references(hz)[0]
     for sign in (-1.0, 1.0):
@@ -108,7 +109,7 @@ def test_large_cp_error_is_clipped_to_the_current_zmp_bounds(pattern):
 
 def test_leaf_system_outputs_match_the_core(pattern):
     core, st = pattern
-    hz = core.horizon(st, 5.9, SupportGeometry(), 75, 0.02)
+    hz = core.horizon(st, 5.9, tocabi_support_geometry(), 75, 0.02)
     ctrl = CpFeedbackController(params=CpFeedbackParams(), com_height=ZC)
     ctx = ctrl.CreateDefaultContext()
     cp = ctrl.core.references(hz)[0] + np.array([-0.05, 0.02])

@@ -7,13 +7,13 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
+from diagrams.tocabi_station import tocabi_support_geometry
 from systems.cp_mpc import CpMpc, CpMpcController, CpMpcParams
 from systems.footstep_planner import GaitParams
-from systems.mpc_horizon import SupportGeometry
 from systems.pattern_generator import WalkingPattern
 
 ZC = 0.89
-GEOM = SupportGeometry()
+GEOM = tocabi_support_geometry()
 
 
 @pytest.fixture(scope="module")

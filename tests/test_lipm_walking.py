@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from diagrams.lipm_walking import (
-    WALKING_READY_COM_HEIGHT,
     LipmScenario,
     load_lipm_scenario,
     simulate_lipm,
@@ -47,10 +46,13 @@ def test_fig3a_push_survived_with_stepping_and_fails_without(caplog):
 
 
 def test_lipm_com_height_is_the_models_walking_ready_com():
-    assert walking_ready_com_height() == pytest.approx(WALKING_READY_COM_HEIGHT, abs=0.002)
+    # the default is the model's walking-ready CoM height (forward kinematics) to the
+    # millimetre; the YAML scenarios must write the same number
+    com_height = LipmScenario().lipm.com_height
+    assert abs(com_height - walking_ready_com_height()) <= 5e-4
     for name in ("walk_in_place", "fig3a", "fig4a"):
         scenario = load_lipm_scenario(str(SCENARIOS / f"lipm_{name}.yaml"))
-        assert scenario.lipm.com_height == WALKING_READY_COM_HEIGHT
+        assert scenario.lipm.com_height == com_height
 
 
 def test_scenario_yaml_rejects_bad_values(tmp_path):

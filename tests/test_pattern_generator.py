@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from diagrams.tocabi_station import tocabi_support_geometry
 from systems.footstep_planner import GaitParams
 from systems.pattern_generator import (
     PatternGeneratorParams,
-    SupportGeometry,
     WalkingPattern,
     WalkingPatternGenerator,
 )
@@ -74,7 +74,7 @@ def test_replanning_keeps_com_reference_continuous(core):
 
 def test_horizon_selection_matrix_and_bounds(core):
     st = core.initial_state()
-    geom = SupportGeometry()
+    geom = tocabi_support_geometry()
     t0 = 5.9  # SSP 5 (left support), 0.42 s left
     hz = core.horizon(st, t0, geom, 75, 0.02)
     times = t0 + 0.02 * np.arange(75)
@@ -112,7 +112,7 @@ def test_leaf_system_phase_clock_and_outputs():
     gen = WalkingPatternGenerator(
         gait=GaitParams(),
         com_height=ZC,
-        geometry=SupportGeometry(),
+        geometry=tocabi_support_geometry(),
         horizon_samples=75,
         sample_time=0.02,
     )

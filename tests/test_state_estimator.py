@@ -20,12 +20,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 import models
+from diagrams.robot_blocks import make_state_estimator
 from diagrams.scenario import Scenario
 from diagrams.tocabi_station import make_tocabi_station
 from systems.state_estimator import (
     OUTPUT_SIZES,
     StateEstimatorParams,
-    StateEstimatorSystem,
     cop_from_point_forces,
     cop_from_wrench,
     shift_wrench,
@@ -87,7 +87,9 @@ def _standing_robot():
     builder = DiagramBuilder()
     robot = builder.AddSystem(station.diagram)
     estimator = builder.AddSystem(
-        StateEstimatorSystem(plant=station.plant, params=StateEstimatorParams(com_height=0.89))
+        make_state_estimator(
+            models.TOCABI, plant=station.plant, params=StateEstimatorParams(com_height=0.89)
+        )
     )
     builder.Connect(robot.GetOutputPort("state"), estimator.GetInputPort("state"))
     builder.Connect(
@@ -207,7 +209,7 @@ def test_hydroelastic_contact_two_resting_feet():
         box_pose = RigidTransform([0.03, 0.0, -0.075])  # sole 0.1 m below the "ankle" origin
         plant.RegisterCollisionGeometry(body, box_pose, Box(0.3, 0.13, 0.05), name, props)
     plant.Finalize()
-    estimator = builder.AddSystem(StateEstimatorSystem(plant=plant))
+    estimator = builder.AddSystem(make_state_estimator(models.TOCABI, plant=plant))
     builder.Connect(plant.get_state_output_port(), estimator.GetInputPort("state"))
     builder.Connect(
         plant.get_contact_results_output_port(), estimator.GetInputPort("contact_results")

@@ -10,6 +10,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 
 import models
+from diagrams.robot_blocks import make_whole_body_ik
 from systems.swing_tilt_compensation import (
     SwingTiltCompensation,
     SwingTiltCompensationParams,
@@ -17,7 +18,7 @@ from systems.swing_tilt_compensation import (
     rotation_from_vector,
     swing_weights,
 )
-from systems.whole_body_ik import WholeBodyIk, rotation_error, standing_targets
+from systems.whole_body_ik import rotation_error, standing_targets
 
 
 def _plant():
@@ -44,7 +45,7 @@ def _real_foot(plant, ctx, q_full, q_joints, R_pelvis):
 
 @pytest.mark.parametrize("tilt_rpy", [(0.0, -0.06, 0.0), (0.04, 0.03, 0.02)])
 def test_the_foot_reaches_its_world_target_on_a_tilted_pelvis(tilt_rpy):
-    ik, plant = WholeBodyIk(), _plant()
+    ik, plant = make_whole_body_ik(models.TOCABI), _plant()
     ctx = plant.CreateDefaultContext()
     QB = plant.GetBodyByName(models.PELVIS_BODY).floating_positions_start()
     targets = standing_targets(com_height=0.86)

@@ -265,10 +265,18 @@ def test_one_lipm_height_everywhere():
 
 def test_feedforward_mask_drops_the_stance_ankles():
     from models import ACTUATED_JOINT_NAMES as names
-    from systems.velocity_feedforward import feedforward_mask
+    from models import TOCABI
+    from systems.velocity_feedforward import FeedforwardJoints, feedforward_mask
+
+    joints = FeedforwardJoints.from_names(
+        names,
+        leg_joints=TOCABI.leg_joints,
+        left_ankle_joints=TOCABI.left_ankle_joints,
+        right_ankle_joints=TOCABI.right_ankle_joints,
+    )
 
     def kept(mode, phase):
-        mask = feedforward_mask(mode, np.array(phase + [0.0] * 6))
+        mask = feedforward_mask(mode, np.array(phase + [0.0] * 6), joints)
         return {n for n, m in zip(names, mask, strict=True) if m > 0.5}
 
     legs = {n for n in names if n[2:].startswith(("Hip", "Knee", "Ankle"))}

@@ -15,9 +15,10 @@ from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 import models
+from diagrams.robot_blocks import make_state_estimator, make_whole_body_ik
 from diagrams.scenario import Scenario
 from diagrams.tocabi_station import make_tocabi_station
-from systems.state_estimator import StateEstimatorSystem
+from models import TOCABI
 from systems.whole_body_ik import (
     IkTargets,
     WholeBodyIk,
@@ -30,6 +31,7 @@ from systems.whole_body_ik import (
 )
 
 COM_HEIGHT = 0.86  # [m] walking height used in these tests (knees bent)
+DT = 0.0005  # [s] IK update period (the plant step of the walking diagrams)
 POS_TOL = 1e-3  # [m]
 ROT_TOL = 1e-3  # [rad]
 
@@ -100,7 +102,7 @@ for _pose in ("left_lift_fwd", "right_lift_back"):  # a lifted foot also moved 1
 
 @pytest.fixture(scope="module")
 def ik() -> WholeBodyIk:
-    return WholeBodyIk()
+    return make_whole_body_ik(TOCABI)
 
 
 @pytest.fixture(scope="module")
@@ -133,13 +135,13 @@ def test_standing_pose_reaches_com_height_with_flat_feet(ik, fk, standing):
     knees = [models.ACTUATED_JOINT_NAMES.index(f"{s}_Knee_Joint") for s in "LR"]
     assert np.all(q_joints[knees] > 0.3)  # knees bent forward, not a stretched singular leg
     with pytest.raises(RuntimeError, match="did not converge"):
-        ik_for_standing(com_height=1.2, ik=WholeBodyIk())  # beyond the legs' reach
+        ik_for_standing(com_height=1.2, ik=make_whole_body_ik(TOCABI))  # beyond the legs' reach
 
 
 def test_warm_started_tracking_of_a_moving_target_within_tick_budget(fk, standing):
     """Walking-like targets at 2 kHz: each tick gets only its budget of Newton iterations."""
     params = WholeBodyIkParams(max_iterations_per_tick=1)
-    ik = WholeBodyIk(params=params)
+    ik = make_whole_body_ik(TOCABI, params=params)
     t = standing_targets(com_height=COM_HEIGHT)
     ik.solve(t, standing[1], max_iterations=30)
     dt, period = 0.0005, 1.8
@@ -168,7 +170,7 @@ def test_unreachable_com_height_degrades_gracefully(fk, standing):
     """CoM raised beyond the legs' reach: knees stop at their minimum, the feet stay on target,
     the CoM falls short, and the solution stays steady (no chatter) within the tick budget."""
     params = WholeBodyIkParams()
-    ik = WholeBodyIk(params=params)
+    ik = make_whole_body_ik(TOCABI, params=params)
     t = standing_targets(com_height=COM_HEIGHT)
     ik.solve(t, standing[1], max_iterations=30)
     knees = [models.ACTUATED_JOINT_NAMES.index(f"{s}_Knee_Joint") for s in "LR"]
@@ -189,9 +191,13 @@ def test_unreachable_com_height_degrades_gracefully(fk, standing):
         assert np.abs(X.translation() - target[:3]).max() < POS_TOL  # ... the feet do not
 
 
-def _ik_diagram(targets: IkTargets):
+def _ik_diagram(targets: IkTargets, *, initial_positions=None):
     builder = DiagramBuilder()
-    ik_sys = builder.AddSystem(WholeBodyIkSystem())
+    ik_sys = builder.AddSystem(
+        WholeBodyIkSystem(
+            ik=make_whole_body_ik(TOCABI), update_period=DT, initial_positions=initial_positions
+        )
+    )
     sources = {}
     for port, value in (
         ("com_target", targets.com),
@@ -205,11 +211,18 @@ def _ik_diagram(targets: IkTargets):
     return diagram, ik_sys, sources
 
 
+def _set_source(sources, port, root, value) -> None:
+    source = sources[port]
+    source.get_mutable_source_value(source.GetMyMutableContextFromRoot(root)).set_value(value)
+
+
 def test_system_output_follows_inputs_at_the_same_instant_with_fd_velocity(fk):
-    """No sample delay: changing an input changes the output at the same context time."""
+    """No sample delay: changing an input changes the output at the same context time; the
+    velocity is the finite difference to the solve stored by the previous tick's update."""
     t0 = standing_targets(com_height=COM_HEIGHT)
     diagram, ik_sys, sources = _ik_diagram(t0)
-    ctx = diagram.CreateDefaultContext()
+    simulator = Simulator(diagram)
+    ctx = simulator.get_mutable_context()
     ik_ctx = ik_sys.GetMyContextFromRoot(ctx)
     x0 = ik_sys.GetOutputPort("desired_state").Eval(ik_ctx).copy()
     assert x0.shape == (66,)
@@ -218,20 +231,58 @@ def test_system_output_follows_inputs_at_the_same_instant_with_fd_velocity(fk):
     upper = [models.ACTUATED_JOINT_NAMES.index(nm) for nm in models.UPPER_BODY_JOINT_NAMES]
     np.testing.assert_array_equal(x0[upper], posture[upper])
     np.testing.assert_array_equal(x0[n:], 0.0)  # first call: no history, zero velocity
+    assert ik_sys.GetOutputPort("ik_status").Eval(ik_ctx)[0] > 2  # cold start: catch-up
 
+    simulator.AdvanceTo(DT)  # the update at t = 0 stores the solve of t = 0
     t1 = shifted(com=(1, 0.002))
-    ctx.SetTime(0.0005)
-    src_ctx = sources["com_target"].GetMyContextFromRoot(ctx)
-    sources["com_target"].get_mutable_source_value(src_ctx).set_value(t1.com)
+    _set_source(sources, "com_target", ctx, t1.com)
     x1 = ik_sys.GetOutputPort("desired_state").Eval(ik_ctx).copy()
     status = ik_sys.GetOutputPort("ik_status").Eval(ik_ctx)
     assert status[1] < 1e-4 and status[2] < 1e-4
+    assert status[0] <= ik_sys.ik.params.max_iterations_per_tick  # warm-started
     # the output solves the NEW targets (independent FK with the IK's own base pose)
     pos_err, _ = task_errors(fk, t1, x1[:n], ik_sys.ik.last_solution)
     assert pos_err < POS_TOL
     # desired velocity = finite difference of the two solutions
-    np.testing.assert_allclose(x1[n:], (x1[:n] - x0[:n]) / 0.0005, atol=1e-9)
+    np.testing.assert_allclose(x1[n:], (x1[:n] - x0[:n]) / DT, atol=1e-9)
     assert np.abs(x1[n:]).max() > 0.01  # the legs did move
+
+
+def test_system_memory_is_in_the_context_so_a_clone_branches_the_ik():
+    """Two branches from one cloned Context run the same ticks to the same bits; a context
+    taken back to an earlier time restarts the velocity history (v = 0)."""
+    t0 = standing_targets(com_height=COM_HEIGHT)
+    _, q_start, _ = ik_for_standing(com_height=COM_HEIGHT, ik=make_whole_body_ik(TOCABI))
+    diagram, ik_sys, sources = _ik_diagram(t0, initial_positions=q_start)
+    n = len(models.ACTUATED_JOINT_NAMES)
+
+    def run(context, ticks):
+        """Tick the IK with a CoM moving left; (desired states, iterations) per tick. The
+        times are the update times (k DT, as Drake computes periodic events)."""
+        simulator = Simulator(diagram, context)
+        out, iterations = [], []
+        for k in ticks:
+            t = k * DT
+            simulator.AdvanceTo(t)  # the update at t - DT stores the previous tick's solve
+            _set_source(sources, "com_target", context, t0.com + [0.0, 0.2 * t, 0.0])
+            ik_ctx = ik_sys.GetMyContextFromRoot(context)
+            out.append(ik_sys.GetOutputPort("desired_state").Eval(ik_ctx).copy())
+            iterations.append(ik_sys.GetOutputPort("ik_status").Eval(ik_ctx)[0])
+        return np.array(out), iterations
+
+    root = diagram.CreateDefaultContext()
+    _, first_iterations = run(root, range(20))
+    assert first_iterations[0] <= ik_sys.ik.params.max_iterations_per_tick  # primed warm start
+    snapshot = root.Clone()
+    a, _ = run(root, range(20, 40))
+    b, _ = run(snapshot.Clone(), range(20, 40))
+    np.testing.assert_array_equal(a, b)
+    assert np.abs(a[1:, n:]).max() > 0.01  # the legs move: the velocity history matters
+    np.testing.assert_allclose(a[-1, n:], (a[-1, :n] - a[-2, :n]) / DT, atol=1e-9)
+    back = snapshot.Clone()
+    back.SetTime(0.0)  # time went back: no finite difference on this solve
+    ik_ctx = ik_sys.GetMyContextFromRoot(back)
+    np.testing.assert_array_equal(ik_sys.GetOutputPort("desired_state").Eval(ik_ctx)[n:], 0.0)
 
 
 def test_bad_inputs_are_refused_with_the_field_name(ik):
@@ -244,7 +295,7 @@ def test_bad_inputs_are_refused_with_the_field_name(ik):
     with pytest.raises(ValueError, match="whole_body_ik.damping"):
         WholeBodyIkParams(damping=-1.0).validate()
     with pytest.raises(ValueError, match="max_iterations_per_tick"):
-        WholeBodyIk(params=WholeBodyIkParams(max_iterations_per_tick=0))
+        make_whole_body_ik(TOCABI, params=WholeBodyIkParams(max_iterations_per_tick=0))
 
 
 def test_fast_rotation_helpers_match_drake():
@@ -269,8 +320,12 @@ def test_ik_drives_the_simulated_robot_onto_its_left_foot():
     station = make_tocabi_station(scenario=Scenario())
     builder = DiagramBuilder()
     robot = builder.AddSystem(station.diagram)
-    ik_sys = builder.AddSystem(WholeBodyIkSystem())
-    estimator = builder.AddSystem(StateEstimatorSystem(plant=station.plant))
+    ik = make_whole_body_ik(TOCABI)
+    _, q_full, _ = ik_for_standing(com_height=COM_HEIGHT, ik=ik)
+    ik_sys = builder.AddSystem(
+        WholeBodyIkSystem(ik=ik, update_period=station.plant.time_step(), initial_positions=q_full)
+    )
+    estimator = builder.AddSystem(make_state_estimator(TOCABI, plant=station.plant))
     builder.Connect(robot.GetOutputPort("state"), estimator.GetInputPort("state"))
     builder.Connect(
         robot.GetOutputPort("contact_results"), estimator.GetInputPort("contact_results")
@@ -291,7 +346,6 @@ def test_ik_drives_the_simulated_robot_onto_its_left_foot():
         builder.Connect(constant.get_output_port(), ik_sys.GetInputPort(port))
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
-    _, q_full, _ = ik_for_standing(com_height=COM_HEIGHT, ik=ik_sys.ik)
     station.plant.SetPositions(station.plant.GetMyMutableContextFromRoot(ctx), q_full)
     Simulator(diagram, ctx).AdvanceTo(2.0)
     out = {

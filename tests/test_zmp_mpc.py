@@ -7,8 +7,8 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
+from diagrams.tocabi_station import tocabi_support_geometry
 from systems.footstep_planner import GaitParams
-from systems.mpc_horizon import SupportGeometry
 from systems.pattern_generator import WalkingPattern
 from systems.zmp_mpc import ZmpMpc, ZmpMpcController, ZmpMpcParams, jerk_model
 
@@ -25,7 +25,7 @@ def pattern():
 def setup(pattern, t0):
     """(horizon, reference CoM, reference CoM velocity) at t0."""
     core, st = pattern
-    hz = core.horizon(st, t0, SupportGeometry(), N, TS)
+    hz = core.horizon(st, t0, tocabi_support_geometry(), N, TS)
     com = core.com_at(st, t0)
     xi = core.evaluate(st, [t0])[1][0]
     return hz, com, core.omega * (xi - com)
