@@ -285,6 +285,31 @@ def test_system_memory_is_in_the_context_so_a_clone_branches_the_ik():
     np.testing.assert_array_equal(ik_sys.GetOutputPort("desired_state").Eval(ik_ctx)[n:], 0.0)
 
 
+def test_an_extra_evaluation_inside_a_tick_changes_nothing():
+    """The output is a function of the Context: evaluating it at other inputs in between (as a
+    logger does before an upstream update changes the inputs of the same tick) leaves the
+    following ticks bit for bit the same."""
+    t0 = standing_targets(com_height=COM_HEIGHT)
+    _, q_start, _ = ik_for_standing(com_height=COM_HEIGHT, ik=make_whole_body_ik(TOCABI))
+    diagram, ik_sys, sources = _ik_diagram(t0, initial_positions=q_start)
+
+    def run(extra_evaluation_at: int | None):
+        context = diagram.CreateDefaultContext()
+        simulator = Simulator(diagram, context)
+        out = []
+        for k in range(12):
+            simulator.AdvanceTo(k * DT)
+            ik_ctx = ik_sys.GetMyContextFromRoot(context)
+            if k == extra_evaluation_at:  # a read at a far target the IK cannot finish
+                _set_source(sources, "com_target", context, t0.com + [0.0, 0.08, 0.0])
+                ik_sys.GetOutputPort("desired_state").Eval(ik_ctx)
+            _set_source(sources, "com_target", context, t0.com + [0.0, 0.004 * k, 0.0])
+            out.append(ik_sys.GetOutputPort("desired_state").Eval(ik_ctx).copy())
+        return np.array(out)
+
+    np.testing.assert_array_equal(run(extra_evaluation_at=5), run(extra_evaluation_at=None))
+
+
 def test_bad_inputs_are_refused_with_the_field_name(ik):
     t = standing_targets(com_height=COM_HEIGHT)
     t.left_foot[2] = np.nan
