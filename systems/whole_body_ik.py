@@ -400,7 +400,8 @@ class WholeBodyIkSystem(LeafSystem):
     velocities are the finite difference of successive solutions in time); `ik_status` (3:
     Newton iterations of this solve, max position error [m], max orientation error [rad]).
 
-    Memory (one discrete state vector, updated every `update_period`, the plant step): the
+    Memory (one discrete state vector, written by a periodic unrestricted update every
+    `update_period`, the plant step, in the same phase as the discrete plant's own step): the
     Newton warm start (full q of the latest stored solve) and the velocity history (times and
     joint angles of the last two stored solves). Cloning or restoring a Context branches the
     IK with it. The default warm start is `initial_positions` (the plant's initial q, e.g. from
@@ -410,11 +411,11 @@ class WholeBodyIkSystem(LeafSystem):
     Why the warm start adds no delay: the output at time t is the IK of the inputs at time t;
     the stored solve (of the previous tick) is only the Newton starting point. It changes how
     many iterations are needed, not which configuration is returned (to the tolerance). The
-    periodic update at t stores what the output computed at t: both read one cache entry
-    (inputs, time and memory), so each tick solves once. The desired velocity is
-    (q(t) - q(t_p)) / (t - t_p) with t_p the latest stored solve before t; 0 on the first
-    solve, when time went back (a new simulation from an old context) or when t - t_p exceeds
-    `max_finite_difference_dt`.
+    update at t stores what the output computed for the plant's step at t: both read one
+    cache entry (inputs, time and memory) at the same context, so each tick solves once. The
+    desired velocity is (q(t) - q(t_p)) / (t - t_p) with t_p the latest stored solve before
+    t; 0 on the first solve, when time went back (a new simulation from an old context) or
+    when t - t_p exceeds `max_finite_difference_dt`.
     """
 
     def __init__(self, *, ik: WholeBodyIk, update_period: float, initial_positions=None):
@@ -434,7 +435,9 @@ class WholeBodyIkSystem(LeafSystem):
         self._warm = slice(2 + n, 2 + n + nq)
         self._memory_in_out = slice(2 * n + 3, 2 * n + 3 + memory.size)
         self._memory = self.DeclareDiscreteState(BasicVector(memory))
-        self.DeclarePeriodicDiscreteUpdateEvent(update_period, 0.0, self._store_memory)
+        # unrestricted, as the discrete MultibodyPlant's step: computed from the same context
+        # (before any update of this instant), so the stored solve is the one the plant used
+        self.DeclarePeriodicUnrestrictedUpdateEvent(update_period, 0.0, self._store_memory)
         self._ports = [
             self.DeclareVectorInputPort(name, size)
             for name, size in (
@@ -496,10 +499,10 @@ class WholeBodyIkSystem(LeafSystem):
         out[m + 2 + n :] = info["q"]
         value.set_value(out)
 
-    def _store_memory(self, context, discrete_state) -> EventStatus:
+    def _store_memory(self, context, state) -> EventStatus:
         """The periodic update: keep what the output computed at this context."""
         memory = self._cache.Eval(context)[self._memory_in_out]
-        discrete_state.get_mutable_vector(self._memory).SetFromVector(memory)
+        state.get_mutable_discrete_state(self._memory).SetFromVector(memory)
         return EventStatus.Succeeded()
 
     def _calc_desired_state(self, context, output) -> None:
