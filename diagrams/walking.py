@@ -38,6 +38,11 @@ from pydrake.systems.primitives import (
 
 import models
 from diagrams.balance_loop import CONTROL_LOGGED, add_balance_loop, add_log_sinks, read_logs
+from diagrams.robot_blocks import (
+    make_state_estimator,
+    make_velocity_feedforward,
+    make_whole_body_ik,
+)
 from diagrams.tocabi_station import TocabiStation, make_tocabi_station
 from diagrams.walking_scenario import WalkingScenario
 from systems.capture_point import cp_distance_outside
@@ -45,10 +50,8 @@ from systems.com_trajectory import ComTrajectory
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
 from systems.gait_phase import GAIT_PHASE_SIZE, REFERENCE_LANDING
 from systems.meshcat_recording import MarkerRecorder, start_recording
-from systems.state_estimator import StateEstimatorSystem
 from systems.swing_foot import SwingFootTrajectory
 from systems.swing_tilt_compensation import SwingTiltCompensation
-from systems.velocity_feedforward import VelocityFeedforward
 from systems.whole_body_ik import WholeBodyIk, WholeBodyIkSystem, ik_for_standing
 from systems.zmp_controller import ZmpController
 
@@ -181,7 +184,8 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
         return sub[name]
 
     est = add(
-        "state_estimator", StateEstimatorSystem(plant=station.plant, params=s.state_estimator)
+        "state_estimator",
+        make_state_estimator(models.TOCABI, plant=station.plant, params=s.state_estimator),
     )
     loop = add_balance_loop(b, scenario=s, com_height=zc)
     sub.update(loop.systems())
@@ -189,7 +193,12 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     swing = add("swing_foot", SwingFootTrajectory(params=s.swing_foot))
     zmp = add("zmp_controller", ZmpController(params=s.zmp_controller))
     com = add("com_trajectory", ComTrajectory(params=s.com_trajectory))
-    ik = add("whole_body_ik", WholeBodyIkSystem(params=s.whole_body_ik))
+    ik_core = make_whole_body_ik(models.TOCABI, params=s.whole_body_ik)
+    q0 = standing_positions(s, ik_core)  # also the IK's first warm start
+    ik = add(
+        "whole_body_ik",
+        WholeBodyIkSystem(ik=ik_core, update_period=s.plant_config.time_step, initial_positions=q0),
+    )
     c = b.Connect
     c(st.GetOutputPort("state"), est.GetInputPort("state"))
     c(st.GetOutputPort("contact_results"), est.GetInputPort("contact_results"))
@@ -222,7 +231,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
             "swing_tilt_compensation",
             SwingTiltCompensation(
                 plant=station.plant,
-                pelvis_body_name=models.PELVIS_BODY,
+                pelvis_body_name=models.TOCABI.pelvis_body,
                 params=s.swing_tilt_compensation,
             ),
         )
@@ -240,7 +249,10 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
         if tilt is not None:
             c(tilt.GetOutputPort(target), ik.GetInputPort(target))
     c(com.GetOutputPort("com_desired"), ik.GetInputPort("com_target"))
-    vff = add("velocity_feedforward", VelocityFeedforward(mode=s.velocity_feedforward))
+    vff = add(
+        "velocity_feedforward",
+        make_velocity_feedforward(models.TOCABI, mode=s.velocity_feedforward),
+    )
     c(ik.GetOutputPort("desired_state"), vff.GetInputPort("desired_state"))
     c(gen.GetOutputPort("gait_phase"), vff.GetInputPort("gait_phase"))
     c(vff.GetOutputPort("desired_state"), st.GetInputPort("desired_state"))
@@ -257,7 +269,6 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
         _add_markers(b, meshcat, s.visualization.publish_period, sub)
     diagram = b.Build()
     diagram.set_name("walking")
-    q0 = standing_positions(s, ik.ik)
     return WalkingSimulation(
         diagram=diagram,
         station=station,

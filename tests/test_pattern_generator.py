@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
+from diagrams.tocabi_station import tocabi_support_geometry
 from systems.footstep_planner import GaitParams
 from systems.gait_phase import LEFT, NO_SUPPORT, RIGHT, GaitPhase
 from systems.pattern_generator import (
     PatternGeneratorParams,
-    SupportGeometry,
     WalkingPattern,
     WalkingPatternGenerator,
 )
@@ -75,7 +75,7 @@ def test_replanning_keeps_com_reference_continuous(core):
 
 def test_horizon_selection_matrix_and_bounds(core):
     st = core.initial_state()
-    geom = SupportGeometry()
+    geom = tocabi_support_geometry()
     t0 = 5.9  # SSP 5 (left support), 0.42 s left
     hz = core.horizon(st, t0, geom, 75, 0.02)
     times = t0 + 0.02 * np.arange(75)
@@ -113,7 +113,7 @@ def test_leaf_system_phase_clock_and_outputs():
     gen = WalkingPatternGenerator(
         gait=GaitParams(),
         com_height=ZC,
-        geometry=SupportGeometry(),
+        geometry=tocabi_support_geometry(),
         horizon_samples=75,
         sample_time=0.02,
     )
@@ -276,7 +276,7 @@ def test_right_first_pattern_is_the_mirrored_left_first_one():
     np.testing.assert_allclose(xr[:, 1], -xl[:, 1], atol=1e-12)
     # at the end of the initial DSP the ZMP reference is on the right foot
     np.testing.assert_allclose(rc.evaluate(rs, [rc.nominal.t_init])[0][0], [0.0, -0.1225])
-    geom = SupportGeometry()
+    geom = tocabi_support_geometry()
     for t0 in (1.5, 2.12 + 0.2, 2.12 + 0.65, 5.9):  # initial DSP, SSP 1, DSP, SSP 5
         left, right = lc.feet(ls, t0), rc.feet(rs, t0)
         np.testing.assert_allclose(right[0], left[1] * [1, -1], atol=1e-12)

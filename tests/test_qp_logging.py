@@ -6,9 +6,9 @@ import logging
 import numpy as np
 from pydrake.solvers import MathematicalProgram, OsqpSolver, SolutionResult, SolverOptions
 
+from diagrams.tocabi_station import tocabi_support_geometry
 from systems.cp_mpc import CpMpc, CpMpcParams
 from systems.footstep_planner import GaitParams
-from systems.mpc_horizon import SupportGeometry
 from systems.pattern_generator import WalkingPattern
 from systems.qp_logging import crossed_bounds, solve_logged
 
@@ -64,7 +64,7 @@ def test_valid_bounds_solve_as_before_without_a_log(caplog):
 
 def test_cp_mpc_with_crossed_step_bounds_logs_and_keeps_the_previous_plan(capfd, caplog):
     core = WalkingPattern(gait=GaitParams(), com_height=0.89)
-    geometry = SupportGeometry()
+    geometry = tocabi_support_geometry()
     hz = core.horizon(core.initial_state(), 5.9, geometry, 75, 0.02)
     xi0 = core.evaluate(core.initial_state(), [5.9])[1][0]
     mpc = CpMpc(params=CpMpcParams(), com_height=0.89, max_footsteps=geometry.max_footsteps)
