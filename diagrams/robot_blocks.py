@@ -37,14 +37,17 @@ def make_state_estimator(
     spec: RobotSpec,
     *,
     plant,
+    com_height: float | None = None,
     params: StateEstimatorParams | None = None,
     model_instance=None,
 ) -> StateEstimatorSystem:
-    """The state estimator on `plant` (the simulated plant holding `spec`'s robot)."""
+    """The state estimator on `plant` (the simulated plant holding `spec`'s robot); its LIPM
+    height `com_height` [m] defaults to the spec's walking-ready CoM height."""
     return StateEstimatorSystem(
         plant=plant,
         foot_bodies=spec.foot_bodies,
         sole_point_depth=spec.ankle_height,
+        com_height=spec.walking_ready_com_height() if com_height is None else com_height,
         params=params,
         model_instance=model_instance,
     )

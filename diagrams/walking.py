@@ -4,16 +4,21 @@
     stepping --step_update--> pattern generator, swing feet, DSP scaler --dsp_time--> pattern
     pattern --gait_phase, horizon, foot_positions--> MPC, stepping, swing feet, ZMP controller
     MPC P_0 --> ZMP controller (foot admittance de_L, de_R) and desired-CoM integrator (c_des)
-    swing-foot poses + de_L/de_R --swing tilt compensation (measured pelvis)--> foot targets
+    swing-foot poses + de_L/de_R --> foot targets
     c_des, foot targets, upright pelvis --> whole-body IK --q_des, v_des-->
     station (joint PD + gravity compensation at 2 kHz in the plant, pelvis push, fall check)
 
 Named subsystems: station, state_estimator, pattern_generator, cp_mpc, stepping, dsp_scaler,
-swing_foot, zmp_controller, com_trajectory, swing_tilt_compensation (unless disabled),
-whole_body_ik, velocity_feedforward; every
+swing_foot, zmp_controller, com_trajectory, whole_body_ik, velocity_feedforward; every
 logged signal has a sink named ``log_<signal>`` (see ``LOGGED``). The gravity compensation
 gets the ZMP controller's weight split (alpha, 1 - alpha) as its support shares, so that in
 SSP the swing leg carries no weight in the feed-forward.
+
+The blocks' rates and the quantities derived from the scenario are given to their
+constructors here (none is written into the scenario): the control period is the plant step,
+the LIPM height c_z is ``lipm_height`` or the robot's walking-ready CoM height, the swing feet
+start at y = +-gait.foot_y, and the IK differentiates its solutions unless
+``velocity_feedforward`` is "none".
 
 The run starts standing: the plant's initial configuration is the IK solution of the
 initial targets (CoM at the middle of the feet at the LIPM height, soles flat at
@@ -22,7 +27,6 @@ y = +-gait.foot_y), so the first IK output equals the initial state.
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,7 +55,6 @@ from systems.fall_detector import SimulationOutcome, simulate_until_fall
 from systems.gait_phase import GAIT_PHASE_SIZE, REFERENCE_LANDING
 from systems.meshcat_recording import MarkerRecorder, start_recording
 from systems.swing_foot import SwingFootTrajectory
-from systems.swing_tilt_compensation import SwingTiltCompensation
 from systems.whole_body_ik import WholeBodyIk, WholeBodyIkSystem, ik_for_standing
 from systems.zmp_controller import ZmpController
 
@@ -84,19 +87,12 @@ def log_key(system_name: str, port: str) -> str:
     return RENAMED.get((system_name, port), port)
 
 
-def resolved_blocks(scenario: WalkingScenario) -> WalkingScenario:
-    """A copy of ``scenario`` with the one LIPM height written into every block that uses it."""
-    s = copy.deepcopy(scenario)
-    zc = s.lipm_height if s.lipm_height is not None else models.walking_ready_com_height()
-    s.lipm_height = zc
-    s.state_estimator.com_height = zc
-    s.com_trajectory.com_height = zc
-    s.com_trajectory.control_period = s.plant_config.time_step
-    s.zmp_controller.control_period = s.plant_config.time_step
-    s.whole_body_ik.velocity_from_finite_difference = s.velocity_feedforward != "none"
-    s.swing_foot.initial_left_xy = [0.0, s.gait.foot_y]
-    s.swing_foot.initial_right_xy = [0.0, -s.gait.foot_y]
-    return s
+def lipm_height(scenario: WalkingScenario) -> float:
+    """c_z [m] of every block: ``scenario.lipm_height``, or the walking-ready CoM height of
+    the robot (forward kinematics)."""
+    if scenario.lipm_height is not None:
+        return float(scenario.lipm_height)
+    return models.TOCABI.walking_ready_com_height()
 
 
 @dataclass
@@ -105,7 +101,8 @@ class WalkingSimulation:
 
     diagram: Diagram
     station: TocabiStation
-    scenario: WalkingScenario  # resolved (lipm_height filled in)
+    scenario: WalkingScenario  # as given (validated)
+    com_height: float  # c_z [m], the LIPM height of every block
     initial_positions: np.ndarray  # plant q of the standing start (IK solution)
     meshcat: object = None
     systems: dict = field(default_factory=dict)  # name -> subsystem
@@ -172,8 +169,9 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     """The closed loop of Fig. 1 for ``scenario`` (validated here), with loggers and, when
     ``meshcat`` is given and ``recording.markers`` is on, the markers."""
     scenario.validate(joint_names=models.ACTUATED_JOINT_NAMES)
-    s = resolved_blocks(scenario)
-    zc = s.lipm_height
+    s = scenario
+    zc = lipm_height(s)
+    dt = s.plant_config.time_step  # the control period of the 2 kHz blocks [s]
     b = DiagramBuilder()
     station = make_tocabi_station(scenario=s.station_scenario(), meshcat=meshcat)
     st = b.AddNamedSystem("station", station.diagram)
@@ -185,19 +183,37 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
 
     est = add(
         "state_estimator",
-        make_state_estimator(models.TOCABI, plant=station.plant, params=s.state_estimator),
+        make_state_estimator(
+            models.TOCABI, plant=station.plant, com_height=zc, params=s.state_estimator
+        ),
     )
     loop = add_balance_loop(b, scenario=s, com_height=zc)
     sub.update(loop.systems())
     gen, mpc, step = loop.pattern_generator, loop.balance, loop.stepping
-    swing = add("swing_foot", SwingFootTrajectory(params=s.swing_foot))
-    zmp = add("zmp_controller", ZmpController(params=s.zmp_controller))
-    com = add("com_trajectory", ComTrajectory(params=s.com_trajectory))
+    swing = add(
+        "swing_foot",
+        SwingFootTrajectory(
+            params=s.swing_foot,
+            control_period=dt,
+            initial_left_xy=(0.0, s.gait.foot_y),
+            initial_right_xy=(0.0, -s.gait.foot_y),
+        ),
+    )
+    zmp = add("zmp_controller", ZmpController(params=s.zmp_controller, control_period=dt))
+    com = add(
+        "com_trajectory",
+        ComTrajectory(params=s.com_trajectory, com_height=zc, control_period=dt),
+    )
     ik_core = make_whole_body_ik(models.TOCABI, params=s.whole_body_ik)
-    q0 = standing_positions(s, ik_core)  # also the IK's first warm start
+    q0 = standing_positions(s, ik_core, com_height=zc)  # also the IK's first warm start
     ik = add(
         "whole_body_ik",
-        WholeBodyIkSystem(ik=ik_core, update_period=s.plant_config.time_step, initial_positions=q0),
+        WholeBodyIkSystem(
+            ik=ik_core,
+            update_period=dt,
+            initial_positions=q0,
+            velocity_from_finite_difference=s.velocity_feedforward != "none",
+        ),
     )
     c = b.Connect
     c(st.GetOutputPort("state"), est.GetInputPort("state"))
@@ -225,29 +241,13 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     m[0, 0] = m[1, 1] = m[2, 2] = m[2, 4] = m[3, 5] = m[4, 6] = m[5, 3] = 1.0
     pelvis = b.AddNamedSystem("pelvis_orientation", ConstantVectorSource(np.zeros(3)))
     c(pelvis.get_output_port(), ik.GetInputPort("pelvis_orientation_target"))
-    tilt = None
-    if s.swing_tilt_compensation.enabled:
-        tilt = add(
-            "swing_tilt_compensation",
-            SwingTiltCompensation(
-                plant=station.plant,
-                pelvis_body_name=models.TOCABI.pelvis_body,
-                params=s.swing_tilt_compensation,
-            ),
-        )
-        c(gen.GetOutputPort("gait_phase"), tilt.GetInputPort("gait_phase"))
-        c(pelvis.get_output_port(), tilt.GetInputPort("pelvis_orientation_target"))
-        c(st.GetOutputPort("state"), tilt.GetInputPort("state"))
     for side in ("left", "right"):
         mux = b.AddNamedSystem(f"{side}_foot_target_mux", Multiplexer([4, 3]))
         gain = b.AddNamedSystem(f"{side}_foot_target", MatrixGain(m))
         c(swing.GetOutputPort(f"{side}_foot_pose"), mux.get_input_port(0))
         c(zmp.GetOutputPort(f"{side}_foot_offset"), mux.get_input_port(1))
         c(mux.get_output_port(), gain.get_input_port())
-        target = f"{side}_foot_target"  # the same port name on the compensation and the IK
-        c(gain.get_output_port(), (ik if tilt is None else tilt).GetInputPort(target))
-        if tilt is not None:
-            c(tilt.GetOutputPort(target), ik.GetInputPort(target))
+        c(gain.get_output_port(), ik.GetInputPort(f"{side}_foot_target"))
     c(com.GetOutputPort("com_desired"), ik.GetInputPort("com_target"))
     vff = add(
         "velocity_feedforward",
@@ -273,15 +273,16 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
         diagram=diagram,
         station=station,
         scenario=s,
+        com_height=zc,
         initial_positions=q0,
         meshcat=meshcat,
         systems=sub,
     )
 
 
-def standing_positions(s: WalkingScenario, ik: WholeBodyIk) -> np.ndarray:
-    """Plant q of the standing start: IK of CoM over the feet midpoint at the LIPM height."""
-    _, q_full, _ = ik_for_standing(com_height=s.lipm_height, foot_y=s.gait.foot_y, ik=ik)
+def standing_positions(s: WalkingScenario, ik: WholeBodyIk, *, com_height: float) -> np.ndarray:
+    """Plant q of the standing start: IK of CoM over the feet midpoint at ``com_height``."""
+    _, q_full, _ = ik_for_standing(com_height=com_height, foot_y=s.gait.foot_y, ik=ik)
     return q_full
 
 

@@ -44,7 +44,6 @@ from systems.push import Push, require_pushes_during_walk
 from systems.state_estimator import StateEstimatorParams
 from systems.step_adjustment import SteppingParams
 from systems.swing_foot import SwingFootParams
-from systems.swing_tilt_compensation import SwingTiltCompensationParams
 from systems.validation import require_choice, require_in_range, require_nonnegative
 from systems.velocity_feedforward import MODES as FEEDFORWARD_MODES
 from systems.whole_body_ik import WholeBodyIkParams
@@ -85,9 +84,6 @@ class WalkingScenario(Scenario):
     stepping: SteppingParams = field(default_factory=SteppingParams)
     dsp_scaler: DspScalerParams = field(default_factory=DspScalerParams)
     swing_foot: SwingFootParams = field(default_factory=SwingFootParams)
-    swing_tilt_compensation: SwingTiltCompensationParams = field(
-        default_factory=SwingTiltCompensationParams
-    )
     zmp_controller: ZmpControllerParams = field(default_factory=lambda: _default_zmp())
     com_trajectory: ComTrajectoryParams = field(default_factory=ComTrajectoryParams)
     whole_body_ik: WholeBodyIkParams = field(default_factory=WholeBodyIkParams)
@@ -118,11 +114,6 @@ class WalkingScenario(Scenario):
             f"{prefix}.final_cp_tolerance", self.final_cp_tolerance, 0.0, 1.0, unit="m"
         )
         require_in_range(f"{prefix}.log_period", self.log_period, 0.0, 0.1, unit="s", low_open=True)
-        if abs(self.swing_foot.control_period - self.plant_config.time_step) > 1e-12:
-            raise ValueError(
-                f"{prefix}.swing_foot.control_period = {self.swing_foot.control_period:g} s: "
-                f"must equal plant_config.time_step = {self.plant_config.time_step:g} s"
-            )
 
     def resolved_pushes(self) -> list[Push]:
         """Pushes with absolute start times (the SSP form resolved on the nominal schedule)."""

@@ -48,16 +48,12 @@ from systems.validation import require_finite, require_in_range
 class ComTrajectoryParams:
     """Parameters of the desired-CoM integrator."""
 
-    com_height: float = 0.89  # c_z [m]: LIPM height above the ground, omega = sqrt(g / c_z)
     cp_pull_gain: float = 15.0  # k_xi [1/s]: pull of xi_des to the measured CP (> omega: stable)
     com_pull_gain: float = 5.0  # k_c [1/s]: pull of c_des to the measured CoM (0 = none)
-    control_period: float = 0.0005  # [s] sample period of the integrator (2 kHz)
 
     def validate(self, prefix: str = "com_trajectory") -> None:
-        require_in_range(f"{prefix}.com_height", self.com_height, 0.2, 2.0, unit="m")
         require_in_range(f"{prefix}.cp_pull_gain", self.cp_pull_gain, 0.0, 1000.0, unit="1/s")
         require_in_range(f"{prefix}.com_pull_gain", self.com_pull_gain, 0.0, 1000.0, unit="1/s")
-        require_in_range(f"{prefix}.control_period", self.control_period, 1e-5, 0.02, unit="s")
 
 
 def expm(m: np.ndarray) -> np.ndarray:
@@ -87,19 +83,26 @@ def lipm_closed_form(xi0, c0, zmp, omega: float, t):
 
 
 class ComTrajectoryCore:
-    """Numpy core: state [xi_x, xi_y, c_x, c_y]; ``step`` advances it by one control period."""
+    """Numpy core: state [xi_x, xi_y, c_x, c_y]; ``step`` advances it by one control period.
+    ``com_height``: the LIPM height c_z [m] (omega = sqrt(g / c_z)); ``control_period``: the
+    sample period of the integrator [s] (the walking loop's control period)."""
 
-    def __init__(self, *, params: ComTrajectoryParams):
+    def __init__(
+        self, *, params: ComTrajectoryParams, com_height: float = 0.89, control_period=0.0005
+    ):
         params.validate()
+        require_in_range("com_trajectory com_height", com_height, 0.2, 2.0, unit="m")
+        require_in_range("com_trajectory control_period", control_period, 1e-5, 0.02, unit="s")
         self.params = params
-        self.omega = natural_frequency(params.com_height)
+        self.com_height, self.control_period = float(com_height), float(control_period)
+        self.omega = natural_frequency(com_height)
         w, kx, kc = self.omega, params.cp_pull_gain, params.com_pull_gain
         a = np.array([[w - kx, 0.0], [w, -w - kc]])
         b = np.array([[-w, kx, 0.0], [0.0, 0.0, kc]])
         self.a_continuous, self.b_continuous = a, b
         aug = np.zeros((5, 5))
         aug[:2, :2], aug[:2, 2:] = a, b
-        e = expm(aug * params.control_period)
+        e = expm(aug * self.control_period)
         self.a_d, self.b_d = e[:2, :2].copy(), e[:2, 2:].copy()
 
     def initial_state(self, capture_point, com) -> np.ndarray:
@@ -138,10 +141,20 @@ class ComTrajectoryCore:
 class ComTrajectory(LeafSystem):
     """LeafSystem adapter of `ComTrajectoryCore` (see the module docstring for the ports)."""
 
-    def __init__(self, *, params: ComTrajectoryParams | None = None):
+    def __init__(
+        self,
+        *,
+        params: ComTrajectoryParams | None = None,
+        com_height: float = 0.89,
+        control_period: float = 0.0005,
+    ):
         super().__init__()
-        self.core = ComTrajectoryCore(params=params or ComTrajectoryParams())
-        p = self.core.params
+        self.core = ComTrajectoryCore(
+            params=params or ComTrajectoryParams(),
+            com_height=com_height,
+            control_period=control_period,
+        )
+        p = self.core
         self._zmp = self.DeclareVectorInputPort("desired_zmp", 2)
         self._cp = self.DeclareVectorInputPort("capture_point", 2)
         self._com = self.DeclareVectorInputPort("com", 3)
@@ -160,7 +173,7 @@ class ComTrajectory(LeafSystem):
             self._calc_com_acceleration,
             state | {self._zmp.ticket()},
         )
-        self._height = float(p.com_height)
+        self._height = self.core.com_height
 
     def _x(self, context) -> np.ndarray:
         return context.get_discrete_state(self._xd).get_value()

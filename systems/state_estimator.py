@@ -32,13 +32,11 @@ from systems.validation import require_finite, require_nonnegative, require_posi
 
 @dataclass
 class StateEstimatorParams:
-    com_height: float = 0.89  # LIPM c_z above the ground for omega = sqrt(g / c_z) [m]
     contact_force_threshold: float = 20.0  # a foot is in contact above this normal force [N]
     min_cop_normal_force: float = 1.0  # CoP/ZMP computed only above this normal force [N]
     ground_height: float = 0.0  # z of the plane the CoPs and the ZMP lie on [m]
 
     def validate(self, prefix: str = "state_estimator") -> None:
-        require_positive(f"{prefix}.com_height", self.com_height, unit="m")
         require_nonnegative(
             f"{prefix}.contact_force_threshold", self.contact_force_threshold, unit="N"
         )
@@ -140,17 +138,20 @@ class StateEstimator:
         plant,
         foot_bodies: tuple[str, str],
         sole_point_depth: float,
+        com_height: float,
         params: StateEstimatorParams | None = None,
         model_instance=None,
     ):
         self.params = params or StateEstimatorParams()
         self.params.validate()
+        require_positive("state estimator com_height", com_height, unit="m")
+        self.com_height = float(com_height)  # LIPM c_z for omega = sqrt(g / c_z) [m]
         require_nonnegative("sole_point_depth", sole_point_depth, unit="m")
         if len(foot_bodies) != 2:
             raise ValueError(f"foot_bodies: must name (left, right), got {foot_bodies!r}")
         self.sole_point_depth = float(sole_point_depth)
         self.plant = plant
-        self.omega = natural_frequency(self.params.com_height)
+        self.omega = natural_frequency(self.com_height)
         self._ctx = plant.CreateDefaultContext()
         self._instance = model_instance
         self._instances = [model_instance] if model_instance is not None else None
@@ -305,6 +306,7 @@ class StateEstimatorSystem(LeafSystem):
         plant,
         foot_bodies: tuple[str, str],
         sole_point_depth: float,
+        com_height: float,
         params: StateEstimatorParams | None = None,
         model_instance=None,
     ):
@@ -313,6 +315,7 @@ class StateEstimatorSystem(LeafSystem):
             plant=plant,
             foot_bodies=foot_bodies,
             sole_point_depth=sole_point_depth,
+            com_height=com_height,
             params=params,
             model_instance=model_instance,
         )

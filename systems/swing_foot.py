@@ -43,9 +43,9 @@ support side (systems/gait_phase.py).
 
 Ports of `SwingFootTrajectory`:
 - inputs: `gait_phase` (systems/gait_phase.py), `step_update` (3: F_des x, y, T_ssp_des;
-  optional), `foot_positions` (4: left x, y, right x, y; optional: on the first call the held foot
-  positions, else `initial_left_xy`/`initial_right_xy`; later the footholds that the feet on
-  the ground follow).
+  optional), `foot_positions` (4: left x, y, right x, y; optional: on the first call the held
+  foot positions, else the constructor's `initial_left_xy`/`initial_right_xy`; later the
+  footholds that the feet on the ground follow).
 - outputs: `left_foot_pose`, `right_foot_pose` (4: x, y, z, yaw; the desired position of the
   foot reference point and the yaw, world frame; roll = pitch = 0), `left_foot_velocity`,
   `right_foot_velocity` (3: xdot, ydot, zdot), `left_foot_acceleration`,
@@ -61,7 +61,7 @@ the lift-off, a change of step_update re-targets, SSP end lands). Outputs are co
 they apply the same update logic to the current inputs first, so they never lag the state.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -85,15 +85,12 @@ class SwingFootParams:
     horizontal_phase: float = 1.0
     stance_z: float = 0.0  # m, z of the foot reference point when the foot is on the ground
     foot_yaw: float = 0.0  # rad, yaw of both feet (held)
-    control_period: float = 0.0005  # s, period of the state update (2 kHz control loop)
     retarget_lock_time: float = 0.02  # s, no re-targeting when less than this is left of the SSP
     retarget_tolerance: float = 1e-9  # m or s, smaller changes of F_des / T_ssp are ignored
     # m/s, a foot on the ground follows the pattern generator's foothold (`foot_positions`,
     # e.g. a measured landing) at most this fast; 0 = hold where it landed (F_des)
     foothold_follow_speed: float = 0.5
     landing_time_source: str = "gait_phase"  # "gait_phase" (T_ssp in force) or "step_update"
-    initial_left_xy: list[float] = field(default_factory=lambda: [0.0, 0.1225])  # m
-    initial_right_xy: list[float] = field(default_factory=lambda: [0.0, -0.1225])  # m
 
     def validate(self, prefix: str = "swing_foot") -> None:
         require_in_range(f"{prefix}.apex_height", self.apex_height, 0.02, 0.15, unit="m")
@@ -103,7 +100,6 @@ class SwingFootParams:
         )
         require_in_range(f"{prefix}.stance_z", self.stance_z, 0.0, 0.5, unit="m")
         require_in_range(f"{prefix}.foot_yaw", self.foot_yaw, -np.pi, np.pi, unit="rad")
-        require_in_range(f"{prefix}.control_period", self.control_period, 1e-5, 0.01, unit="s")
         require_in_range(
             f"{prefix}.retarget_lock_time", self.retarget_lock_time, 1e-3, 0.2, unit="s"
         )
@@ -114,9 +110,6 @@ class SwingFootParams:
         require_choice(
             f"{prefix}.landing_time_source", self.landing_time_source, ["gait_phase", "step_update"]
         )
-        for name in ("initial_left_xy", "initial_right_xy"):
-            require_length(f"{prefix}.{name}", getattr(self, name), 2)
-            require_finite(f"{prefix}.{name}", getattr(self, name))
 
 
 class _I:
@@ -187,17 +180,36 @@ def height_profile(s: float, z_lift: float, z_land: float, apex: float):
 
 
 class SwingFootCore:
-    """Numpy core: `advance` applies the update logic, `evaluate` gives poses and rates."""
+    """Numpy core: `advance` applies the update logic, `evaluate` gives poses and rates.
+    ``control_period`` [s]: the update period (the walking loop's control period);
+    ``initial_left_xy``, ``initial_right_xy`` [m]: where the feet stand before the first step
+    (until measured foot positions are connected)."""
 
-    def __init__(self, *, params: SwingFootParams):
+    def __init__(
+        self,
+        *,
+        params: SwingFootParams,
+        control_period: float = 0.0005,
+        initial_left_xy=(0.0, 0.1225),
+        initial_right_xy=(0.0, -0.1225),
+    ):
         params.validate()
+        require_in_range("swing_foot control_period", control_period, 1e-5, 0.01, unit="s")
+        for name, value in (
+            ("initial_left_xy", initial_left_xy),
+            ("initial_right_xy", initial_right_xy),
+        ):
+            require_length(f"swing_foot {name}", value, 2)
+            require_finite(f"swing_foot {name}", value)
         self.params = params
+        self.control_period = float(control_period)
+        self.initial_xy = (np.array(initial_left_xy, float), np.array(initial_right_xy, float))
 
     def initial_state(self) -> np.ndarray:
         x = np.zeros(_I.SIZE)
         p = self.params
-        x[_I.HELD_L] = [*p.initial_left_xy, p.stance_z]
-        x[_I.HELD_R] = [*p.initial_right_xy, p.stance_z]
+        x[_I.HELD_L] = [*self.initial_xy[0], p.stance_z]
+        x[_I.HELD_R] = [*self.initial_xy[1], p.stance_z]
         x[_I.T] = 1.0
         return x
 
@@ -235,7 +247,7 @@ class SwingFootCore:
             # Landing: the swing ends where it was last commanded (its target, F_des, when it
             # ran to T_ssp; short of it when the SSP ended early), on the ground.
             held = _I.HELD_R if x[_I.RIGHT] > 0.5 else _I.HELD_L
-            if x[_I.LAST_T] >= self._xy_end(x) - 2.0 * p.control_period:  # ran to its end
+            if x[_I.LAST_T] >= self._xy_end(x) - 2.0 * self.control_period:  # ran to its end
                 xy = x[_I.TARGET].copy()
             else:
                 o = 10 if x[_I.RIGHT] > 0.5 else 0
@@ -244,7 +256,7 @@ class SwingFootCore:
             x[_I.ACTIVE] = 0.0
         if follow:  # feet on the ground move to the generator's footholds, rate-limited
             swing_side = phase.left_support if is_ssp else None  # True: the right foot swings
-            step = p.foothold_follow_speed * p.control_period
+            step = p.foothold_follow_speed * self.control_period
             for right, held in ((False, _I.HELD_L), (True, _I.HELD_R)):
                 if right == swing_side:
                     continue
@@ -350,15 +362,27 @@ class SwingFootCore:
 class SwingFootTrajectory(LeafSystem):
     """Desired poses, velocities and accelerations of both feet (see the module docstring)."""
 
-    def __init__(self, *, params: SwingFootParams | None = None):
+    def __init__(
+        self,
+        *,
+        params: SwingFootParams | None = None,
+        control_period: float = 0.0005,
+        initial_left_xy=(0.0, 0.1225),
+        initial_right_xy=(0.0, -0.1225),
+    ):
         super().__init__()
-        self._core = SwingFootCore(params=params or SwingFootParams())
+        self._core = SwingFootCore(
+            params=params or SwingFootParams(),
+            control_period=control_period,
+            initial_left_xy=initial_left_xy,
+            initial_right_xy=initial_right_xy,
+        )
         self._p = self._core.params
         self._gait = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
         self._step = self.DeclareVectorInputPort("step_update", 3)
         self._feet = self.DeclareVectorInputPort("foot_positions", 4)
         self._xd = self.DeclareDiscreteState(self._core.initial_state())
-        self.DeclarePeriodicDiscreteUpdateEvent(self._p.control_period, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._core.control_period, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self._cache = self.DeclareCacheEntry(
             "swing foot poses and rates",

@@ -68,7 +68,6 @@ class WholeBodyIkParams:
     error_damping: float = 1.0  # adds error_damping * |e|^2 to the damping (LM) [-]
     max_step: float = 0.3  # largest norm of one Newton step dv (line-limited) [rad, m]
     min_knee_angle: float = 0.05  # knees never straighter than this (no back-bent knee) [rad]
-    velocity_from_finite_difference: bool = True  # desired v = dq/dt of solutions (else zero)
     max_finite_difference_dt: float = 0.02  # longer gaps (or time going back) give v = 0 [s]
 
     def validate(self, prefix: str = "whole_body_ik") -> None:
@@ -418,10 +417,19 @@ class WholeBodyIkSystem(LeafSystem):
     when t - t_p exceeds `max_finite_difference_dt`.
     """
 
-    def __init__(self, *, ik: WholeBodyIk, update_period: float, initial_positions=None):
+    def __init__(
+        self,
+        *,
+        ik: WholeBodyIk,
+        update_period: float,
+        initial_positions=None,
+        velocity_from_finite_difference: bool = True,
+    ):
         LeafSystem.__init__(self)
         require_positive("update_period", update_period, unit="s")
         self.ik = ik
+        # desired joint velocities: the finite difference of successive solutions (else zero)
+        self.velocity_from_finite_difference = bool(velocity_from_finite_difference)
         n, nq = ik.num_actuated, ik.plant.num_positions()
         self._n = n
         memory = np.full(2 + n + nq, np.nan)  # [t_cur, t_prev, q_prev (n), warm start (nq)]
@@ -486,7 +494,7 @@ class WholeBodyIkSystem(LeafSystem):
         out = np.empty(2 * n + 3 + memory.size)
         out[:n] = q_joints
         out[n : 2 * n] = 0.0
-        if p.velocity_from_finite_difference and not math.isnan(t_prev):
+        if self.velocity_from_finite_difference and not math.isnan(t_prev):
             dt = t - t_prev
             if 0.0 < dt <= p.max_finite_difference_dt:
                 out[n : 2 * n] = (q_joints - q_prev) / dt

@@ -66,7 +66,6 @@ class ZmpControllerParams:
     gravity: float = 9.81  # m/s^2
     force_offset: float = 0.0  # N, added to m g in the desired forces (real robot: 52)
     alpha_cutoff_hz: float = 6.0  # Hz, low-pass cut-off of the distribution ratio alpha
-    control_period: float = 0.0005  # s, period of the admittance update (2 kHz)
     ankle_torque_gain: float = 0.1  # rad/(N m s), K of the ankle-torque admittance
     ankle_torque_leak: float = 50.0  # 1/s, leak of the ankle offsets
     ankle_angle_limit: float = 0.15  # rad, clamp of the roll and pitch offsets
@@ -84,7 +83,6 @@ class ZmpControllerParams:
         require_in_range(
             f"{prefix}.alpha_cutoff_hz", self.alpha_cutoff_hz, 0.0, 1000.0, unit="Hz", low_open=True
         )
-        require_in_range(f"{prefix}.control_period", self.control_period, 1e-5, 0.01, unit="s")
         require_in_range(f"{prefix}.ankle_torque_gain", self.ankle_torque_gain, 0.0, 10.0)
         require_in_range(f"{prefix}.ankle_torque_leak", self.ankle_torque_leak, 0.0, 1e4)
         require_in_range(
@@ -165,10 +163,11 @@ def leaky_integrator_step(x, u, leak: float, dt: float, limit: float):
 class ZmpControllerCore:
     """Numpy core of the ZMP controller. State: [alpha_f, dz, roll_L, pitch_L, roll_R, pitch_R]."""
 
-    def __init__(self, *, params: ZmpControllerParams):
+    def __init__(self, *, params: ZmpControllerParams, control_period: float = 0.0005):
         params.validate()
+        require_in_range("zmp_controller control_period", control_period, 1e-5, 0.01, unit="s")
         self.params = params
-        dt = params.control_period
+        self.control_period = dt = float(control_period)  # [s] admittance update period
         self._beta = float(-np.expm1(-2.0 * np.pi * params.alpha_cutoff_hz * dt))
         self._ankle = leaky_coefficients(params.ankle_torque_leak, dt)
         self._force = leaky_coefficients(params.force_diff_leak, dt)
@@ -250,10 +249,14 @@ class ZmpControllerCore:
 class ZmpController(LeafSystem):
     """Foot pose offsets de_L, de_R that realise the desired ZMP (see the module docstring)."""
 
-    def __init__(self, *, params: ZmpControllerParams | None = None):
+    def __init__(
+        self, *, params: ZmpControllerParams | None = None, control_period: float = 0.0005
+    ):
         super().__init__()
-        self._core = ZmpControllerCore(params=params or ZmpControllerParams())
-        p = self._core.params
+        self._core = ZmpControllerCore(
+            params=params or ZmpControllerParams(), control_period=control_period
+        )
+        p = self._core
         self._zmp = self.DeclareVectorInputPort("desired_zmp", 2)
         self._gait = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
         self._feet = self.DeclareVectorInputPort("foot_positions", 4)

@@ -88,7 +88,7 @@ def _standing_robot():
     robot = builder.AddSystem(station.diagram)
     estimator = builder.AddSystem(
         make_state_estimator(
-            models.TOCABI, plant=station.plant, params=StateEstimatorParams(com_height=0.89)
+            models.TOCABI, plant=station.plant, com_height=0.89, params=StateEstimatorParams()
         )
     )
     builder.Connect(robot.GetOutputPort("state"), estimator.GetInputPort("state"))
@@ -156,8 +156,9 @@ def test_standing_robot_weight_zmp_and_cp():
 
 
 def test_params_refuse_bad_values():
-    with pytest.raises(ValueError, match="state_estimator.com_height"):
-        StateEstimatorParams(com_height=0.0).validate()
+    _, plant, _, _ = _standing_robot()
+    with pytest.raises(ValueError, match="state estimator com_height"):
+        make_state_estimator(models.TOCABI, plant=plant, com_height=0.0)
     with pytest.raises(ValueError, match="contact_force_threshold"):
         StateEstimatorParams(contact_force_threshold=-1.0).validate()
 
@@ -182,8 +183,8 @@ def test_airborne_robot_reports_no_contact_and_safe_fallbacks():
 
 
 def test_params_load_from_yaml():
-    params = yaml_load_typed(schema=StateEstimatorParams, data="com_height: 0.86\n")
-    assert params.com_height == 0.86 and params.contact_force_threshold == 20.0
+    params = yaml_load_typed(schema=StateEstimatorParams, data="min_cop_normal_force: 2.0\n")
+    assert params.min_cop_normal_force == 2.0 and params.contact_force_threshold == 20.0
     params.validate()
 
 

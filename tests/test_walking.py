@@ -100,56 +100,6 @@ def test_walks_in_place_and_lands_on_the_plan(walk, full_run):
 
 
 @pytest.mark.slow
-def test_tilt_compensation_sits_between_the_swing_feet_and_the_ik():
-    """With swing_tilt_compensation on, the IK's swing-foot target mid-SSP is the swing pose
-    corrected for the plant's pelvis rotation (compensate()), not the pose itself."""
-    from pydrake.systems.analysis import Simulator
-
-    from systems.swing_foot import foot_target
-    from systems.swing_tilt_compensation import compensate, swing_weights
-    from systems.whole_body_ik import rotation_error
-
-    s = base_scenario(False, steps=2)
-    s.swing_tilt_compensation.enabled = True
-    sim = build_walking_simulation(scenario=s)
-    simulator = Simulator(sim.diagram)
-    root = simulator.get_mutable_context()
-    plant = sim.station.plant
-    plant.SetPositions(plant.GetMyMutableContextFromRoot(root), sim.initial_positions)
-    simulator.AdvanceTo(s.gait.t_init + 0.3)  # SSP 1 (left support): the right foot swings
-    sub = {
-        name: (system, system.GetMyContextFromRoot(root)) for name, system in sim.systems.items()
-    }
-    gen, gen_ctx = sub["pattern_generator"]
-    gait = gen.GetOutputPort("gait_phase").Eval(gen_ctx)
-    assert gait[0] == 1.0 and gait[1] == 1.0
-    swing, swing_ctx = sub["swing_foot"]
-    zmp, zmp_ctx = sub["zmp_controller"]
-    pose = swing.GetOutputPort("right_foot_pose").Eval(swing_ctx)
-    target = foot_target(pose, zmp.GetOutputPort("right_foot_offset").Eval(zmp_ctx))
-    ik, ik_ctx = sub["whole_body_ik"]
-    to_ik = ik.GetInputPort("right_foot_target").Eval(ik_ctx)
-    pelvis = plant.GetBodyByName(models.PELVIS_BODY)
-    X = pelvis.EvalPoseInWorld(plant.GetMyContextFromRoot(root))
-    expected = compensate(
-        target,
-        weight=swing_weights(s.swing_tilt_compensation, gait)[1],
-        R_desired=np.eye(3),
-        R_measured=X.rotation().matrix(),
-        p_pelvis=X.translation(),
-    )
-    np.testing.assert_allclose(to_ik, expected, atol=1e-9)
-    assert np.linalg.norm(rotation_error(np.eye(3), X.rotation().matrix())) > 1e-4
-    np.testing.assert_allclose(  # the support foot is passed through
-        ik.GetInputPort("left_foot_target").Eval(ik_ctx),
-        foot_target(
-            swing.GetOutputPort("left_foot_pose").Eval(swing_ctx),
-            zmp.GetOutputPort("left_foot_offset").Eval(zmp_ctx),
-        ),
-    )
-
-
-@pytest.mark.slow
 def test_fig3a_push_is_survived_by_stepping_back(early_push):
     outcome, log, summary = early_push
     assert outcome.survived, str(outcome)
@@ -214,12 +164,6 @@ def test_example_scenarios_load_and_resolve_the_paper_push():
     np.testing.assert_allclose(push.magnitude * push.direction()[:2], [-225.0, 0.0], atol=1e-9)
     late = load_walking_scenario("examples/scenarios/dsp_scaler_push.yaml")
     assert late.resolved_pushes()[0].start_time == pytest.approx(5.72 + 0.7 * 0.6)
-    # the tilt-compensation variant is the same experiment with only the compensation on
-    tilt = load_walking_scenario("examples/scenarios/push_recovery_tilt_compensation.yaml")
-    assert tilt.swing_tilt_compensation.enabled and not s.swing_tilt_compensation.enabled
-    tilt.swing_tilt_compensation = s.swing_tilt_compensation
-    tilt.name = s.name
-    assert tilt == s
     # method 3 at K = 2: the walk in place with only the method and the CP-feedback gains
     # changed, and apply_method (walk_in_place.py --method) keeps those gains
     k2 = load_walking_scenario("examples/scenarios/walk_in_place_cp_feedback_k2.yaml")
@@ -239,7 +183,6 @@ def test_example_scenarios_load_and_resolve_the_paper_push():
         ("stepping:\n  ssp_time_min: -1.0\n", "stepping.ssp_time_min"),
         ("velocity_feedforward: sometimes\n", "velocity_feedforward"),
         ("com_trajectory:\n  cp_pull_gain: .nan\n", "com_trajectory.cp_pull_gain"),
-        ("swing_tilt_compensation:\n  gain: 2.0\n", "swing_tilt_compensation.gain"),
     ],
 )
 def test_bad_walking_scenarios_name_the_field(text, field):
@@ -247,12 +190,18 @@ def test_bad_walking_scenarios_name_the_field(text, field):
         load_walking_scenario("name: bad\n" + text)
 
 
-def test_one_lipm_height_everywhere():
+def test_one_lipm_height_everywhere_and_derived_values_left_out_of_the_scenario():
     s = WalkingScenario()
     s.recording.enabled = False
-    sim = build_walking_simulation(scenario=copy.deepcopy(s))
-    zc = sim.scenario.lipm_height
+    given = copy.deepcopy(s)
+    sim = build_walking_simulation(scenario=s)
+    assert s == given  # the builder writes nothing back into the scenario
+    zc = sim.com_height
+    assert s.lipm_height is None and zc == pytest.approx(models.TOCABI.walking_ready_com_height())
     assert 0.85 < zc < 0.93
+    dt = s.plant_config.time_step  # every 2 kHz block runs at the plant step
+    assert sim.systems["swing_foot"]._core.control_period == dt
+    assert sim.systems["com_trajectory"].core.control_period == dt
     omega = np.sqrt(9.81 / zc)
     for name in ("pattern_generator", "state_estimator", "com_trajectory"):
         system = sim.systems[name]

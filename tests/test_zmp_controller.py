@@ -24,6 +24,8 @@ SSP_RIGHT = np.array([1.0, 4, 0.2, 0.6, 0.0, -0.1225, 0.0, 0.1225, -1.0])  # SSP
 SSP_RIGHT_ODD = np.array([1.0, 5, 0.2, 0.6, 0.0, -0.1225, 0.0, 0.1225, -1.0])
 H = 0.1585
 
+DT = 0.0005  # [s] the default control period of the ZMP controller
+
 
 def ankle_wrench(f_z, tau_sole, f_xy=(0.0, 0.0), tau_z=0.0):
     """Wrench about the ankle point (H above the sole point) that has the given sole torques."""
@@ -103,7 +105,7 @@ def test_alpha_low_pass_follows_the_first_order_closed_form():
         x = core.update(
             x, p0, DSP, FEET, ankle_wrench(w[0], loads[3]), ankle_wrench(w[1], loads[4])
         )
-        expected = 0.5 + 0.5 * np.exp(-2 * np.pi * p.alpha_cutoff_hz * n * p.control_period)
+        expected = 0.5 + 0.5 * np.exp(-2 * np.pi * p.alpha_cutoff_hz * n * DT)
         assert x[0] == pytest.approx(expected, abs=1e-12)
 
 
@@ -124,7 +126,7 @@ def test_measured_equal_to_desired_keeps_offsets_zero():
 def test_constant_torque_error_converges_to_k_err_over_leak_and_clamps():
     p = ZmpControllerParams()
     core = ZmpControllerCore(params=p)
-    K, leak, dt = p.ankle_torque_gain, p.ankle_torque_leak, p.control_period
+    K, leak, dt = p.ankle_torque_gain, p.ankle_torque_leak, DT
     p0 = 0.5 * (LEFT + RIGHT)
     x = core.initial_state(p0, DSP, FEET)
     err = np.array([4.0, -6.0])  # N m, measured - desired, left foot roll and pitch
@@ -165,7 +167,7 @@ def test_ankle_admittance_sign_reduces_the_torque_error_of_a_compliant_contact()
 def test_force_difference_lifts_the_heavier_foot_and_converges():
     p = ZmpControllerParams()
     core = ZmpControllerCore(params=p)
-    Kf, leak, dt = p.force_diff_gain, p.force_diff_leak, p.control_period
+    Kf, leak, dt = p.force_diff_gain, p.force_diff_leak, DT
     p0 = 0.5 * (LEFT + RIGHT)
     x = core.initial_state(p0, DSP, FEET)
     extra = 40.0  # N the left foot carries above its desired share (the right one less)
