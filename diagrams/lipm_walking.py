@@ -16,7 +16,6 @@ simulation early.
 DSP-scaler settings of one of the compared methods; every other parameter is shared.
 """
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -229,10 +228,3 @@ def simulate_lipm(scenario: LipmScenario) -> LipmResult:
         mpc_solve_cpu_times=stats[:, 2:4],
         mpc_failures=int(np.count_nonzero(solves["per_solve_mpc_status"][1:, 0] > 0.5)),
     )
-
-
-def with_changes(scenario: LipmScenario, **changes) -> LipmScenario:
-    """Deep copy of ``scenario`` with top-level fields replaced."""
-    import copy
-
-    return dataclasses.replace(copy.deepcopy(scenario), **changes)

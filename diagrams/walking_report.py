@@ -35,11 +35,6 @@ def save_log(path: str | Path, log: dict) -> Path:
     return path
 
 
-def load_log(path: str | Path) -> dict:
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}
-
-
 def measured_feet(log: dict) -> dict[str, np.ndarray]:
     """{'left', 'right'}: (samples, 6) sole point x, y, z and roll, pitch, yaw (world)."""
     plant = MultibodyPlant(0.0)

@@ -75,7 +75,6 @@ def actuator_name(joint_name: str) -> str:
     return joint_name.removesuffix("_Joint") + "_Motor"
 
 
-ACTUATOR_NAMES: tuple[str, ...] = tuple(actuator_name(n) for n in ACTUATED_JOINT_NAMES)
 GEAR_RATIO = 100.0  # harmonic-drive reduction of every TOCABI joint [-]
 
 PELVIS_BODY = "Pelvis_Link"

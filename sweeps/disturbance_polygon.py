@@ -35,7 +35,6 @@ from systems.validation import require_finite, require_in_range, require_positiv
 
 # Push directions of the paper: every 30 deg.
 PAPER_DIRECTIONS_DEG = tuple(float(d) for d in range(0, 360, 30))
-PUSH_DURATION = 0.2  # [s] the paper's push duration: F = impulse / 0.2
 
 # Status of a finished bisection.
 STATUS_BRACKETED = "bracketed"  # threshold found within tolerance

@@ -95,22 +95,6 @@ def integrate_com_linear_cp(com, cp_start, cp_end, omega: float, dt: float) -> n
     return x1 - rate / omega + (c0 - x0 + rate / omega) * math.exp(-omega * dt)
 
 
-def integrate_com_along_cp(com0, cp_samples, omega: float, dt: float) -> np.ndarray:
-    """Forward integration of c_dot = omega (xi - c) along CP samples spaced ``dt`` apart.
-
-    ``cp_samples`` has rows xi(t_0), xi(t_0 + dt), ...; returns the CoM at the same instants
-    (row 0 is ``com0``), treating xi as linear between samples.
-    """
-    xs = np.asarray(cp_samples, dtype=float)
-    out = np.empty_like(xs)
-    out[0] = com0
-    e = math.exp(-omega * dt)
-    rate = np.diff(xs, axis=0) / dt
-    for k in range(1, len(xs)):
-        out[k] = xs[k] - rate[k - 1] / omega + (out[k - 1] - xs[k - 1] + rate[k - 1] / omega) * e
-    return out
-
-
 def cp_distance_outside(cp, polygon) -> float:
     """Distance [m] of the CP outside the box (x_min, x_max, y_min, y_max); 0 inside."""
     dx = max(polygon[0] - cp[0], 0.0, cp[0] - polygon[1])

@@ -99,7 +99,6 @@ class ComTrajectoryCore:
         w, kx, kc = self.omega, params.cp_pull_gain, params.com_pull_gain
         a = np.array([[w - kx, 0.0], [w, -w - kc]])
         b = np.array([[-w, kx, 0.0], [0.0, 0.0, kc]])
-        self.a_continuous, self.b_continuous = a, b
         aug = np.zeros((5, 5))
         aug[:2, :2], aug[:2, 2:] = a, b
         e = expm(aug * self.control_period)

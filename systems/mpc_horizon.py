@@ -137,13 +137,13 @@ def build_horizon(
     nst = s.n_steps
     m = int(geom.max_footsteps)
     times = t0 + ts * np.arange(-1, n + 1)
-    p_all, xi_all = core.evaluate(st, times)
+    _, xi_all = core.evaluate(st, times)
     # per-sample ZMP reference: the constant ZMP that takes xi_ref(t_k) exactly to
     # xi_ref(t_k+1) under eq. (4), so that P = p_ref reproduces the CP reference
     a_d, b_d = cp_discretisation(core.omega, ts)
     p_eq = (xi_all[1:] - a_d * xi_all[:-1]) / b_d
     p_ref = p_eq[1:]
-    is_ssp0, q0, t_in0 = core.phase_of(st, t0)
+    is_ssp0, q0, _ = core.phase_of(st, t0)
     k1 = q0 if is_ssp0 else q0 + 1
     starts = s.ssp_start_times()
     ends = starts + s.t_ssp

@@ -477,6 +477,3 @@ class WalkingPatternGenerator(LeafSystem):
         forces = self._forces_in.Eval(context) if self._forces_in.HasValue(context) else None
         new = self.core.update(st, context.get_time(), step, dsp, feet, forces)
         state.get_mutable_abstract_state(self._state).set_value(new)
-
-    def pattern_state(self, context) -> PatternState:
-        return context.get_abstract_state(self._state).get_value()

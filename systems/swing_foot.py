@@ -52,9 +52,6 @@ Ports of `SwingFootTrajectory`:
   `right_foot_acceleration` (3). The reference point is the point of the sole directly below
   the ankle joint; its z on the ground is `stance_z` (0.0; the ankle joint is 0.1585 m above).
 
-`FootTargetComposer` (end of file) adds the ZMP controller's offsets de_L, de_R (dz, roll,
-pitch) to these poses and outputs the IK's 6-vector foot targets [x, y, z, roll, pitch, yaw].
-
 State (discrete, one vector; see `_I`): the held position of each foot, the lift-off point and
 the current Hermite segment, updated by a periodic event at `control_period` (SSP start latches
 the lift-off, a change of step_update re-targets, SSP end lands). Outputs are computed on demand:
@@ -420,33 +417,3 @@ class SwingFootTrajectory(LeafSystem):
     def _calc(self, context, abstract_value):
         x, phase = self._advance(context)
         abstract_value.set_value(self._core.evaluate(x, phase.time_in_phase))
-
-
-def foot_target(pose, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """IK foot target (6: sole point x, y, z, roll, pitch, yaw) from a desired pose (4: x, y,
-    z, yaw) and a ZMP-controller offset de (3: dz, roll, pitch), see systems.zmp_controller."""
-    return np.array(
-        [pose[0], pose[1], pose[2] + offset[0], offset[1], offset[2], pose[3]], dtype=float
-    )
-
-
-class FootTargetComposer(LeafSystem):
-    """Adds the ZMP controller's offsets de_L, de_R to the swing-foot poses.
-
-    inputs: `left_foot_pose`, `right_foot_pose` (4), `left_foot_offset`, `right_foot_offset`
-    (3; optional, zero when not connected); outputs: `left_foot_target`, `right_foot_target`
-    (6: x, y, z, roll, pitch, yaw, the whole-body IK's foot-target layout).
-    """
-
-    def __init__(self):
-        super().__init__()
-        for side in ("left", "right"):
-            pose = self.DeclareVectorInputPort(f"{side}_foot_pose", 4)
-            off = self.DeclareVectorInputPort(f"{side}_foot_offset", 3)
-            self.DeclareVectorOutputPort(
-                f"{side}_foot_target",
-                6,
-                lambda c, out, pose=pose, off=off: out.SetFromVector(
-                    foot_target(pose.Eval(c), off.Eval(c) if off.HasValue(c) else np.zeros(3))
-                ),
-            )

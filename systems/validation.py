@@ -7,7 +7,6 @@ hang deep inside a simulation.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 
 import numpy as np
@@ -83,11 +82,3 @@ def require_choice(name: str, value: str, choices: Iterable[str]) -> None:
     choices = list(choices)
     if value not in choices:
         raise ValueError(f"{name} = {value!r}: must be one of {choices}")
-
-
-def is_finite_scalar(value) -> bool:
-    """True for a finite real number."""
-    try:
-        return math.isfinite(float(value))
-    except (TypeError, ValueError):
-        return False

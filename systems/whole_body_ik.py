@@ -233,7 +233,6 @@ class WholeBodyIk:
         self._R = [np.eye(3)] * 3  # left foot, right foot, pelvis rotations
         self._p = [np.zeros(3)] * 2  # left, right sole points
         self._q_last = None  # warm start of `solve` calls without q_warm
-        self.total_iterations = 0
 
     # ---- kinematics -----------------------------------------------------------------------
     def initial_guess(self, targets: IkTargets) -> np.ndarray:
@@ -335,7 +334,6 @@ class WholeBodyIk:
         if not np.all(np.isfinite(q)):  # cannot happen with finite targets; never emit NaN
             _LOG.error("whole-body IK produced non-finite q; keeping the warm start")
             q = np.array(q_warm, dtype=float)
-        self.total_iterations += it
         self._q_last = q
         info = dict(q=q, iterations=it, converged=converged)
         info.update(position_error=pos_err, orientation_error=rot_err)
@@ -345,10 +343,6 @@ class WholeBodyIk:
     def last_solution(self):
         """Full q (base pose included) of the latest solve, or None before the first."""
         return None if self._q_last is None else self._q_last.copy()
-
-    def reset(self) -> None:
-        """Forget the warm start (next call cold-starts)."""
-        self._q_last = None
 
 
 def standing_targets(

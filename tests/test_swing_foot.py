@@ -266,22 +266,6 @@ def test_params_load_from_yaml_and_unknown_fields_are_refused():
         yaml_load_typed(schema=SwingFootParams, data="apex_hieght: 0.05\n")
 
 
-def test_foot_target_composer_adds_the_zmp_offsets():
-    from systems.swing_foot import FootTargetComposer
-
-    comp = FootTargetComposer()
-    ctx = comp.CreateDefaultContext()
-    comp.GetInputPort("left_foot_pose").FixValue(ctx, [0.1, 0.12, 0.03, 0.2])
-    comp.GetInputPort("right_foot_pose").FixValue(ctx, [0.0, -0.12, 0.0, -0.1])
-    comp.GetInputPort("left_foot_offset").FixValue(ctx, [0.004, -0.02, 0.05])
-    np.testing.assert_allclose(
-        comp.GetOutputPort("left_foot_target").Eval(ctx), [0.1, 0.12, 0.034, -0.02, 0.05, 0.2]
-    )
-    np.testing.assert_allclose(  # offset not connected: the pose, flat
-        comp.GetOutputPort("right_foot_target").Eval(ctx), [0.0, -0.12, 0.0, 0.0, 0.0, -0.1]
-    )
-
-
 def test_feet_on_the_ground_follow_the_footholds_at_the_rate_limit():
     speed = 0.5
     core = SwingFootCore(params=SwingFootParams(foothold_follow_speed=speed))
