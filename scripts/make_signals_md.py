@@ -3,18 +3,16 @@
     .venv/bin/python scripts/make_signals_md.py           # (re)write docs/signals.md
     .venv/bin/python scripts/make_signals_md.py --check   # exit 1 if docs/signals.md is stale
 
-Names and sizes come from Drake: the script builds the whole-body walking diagram (with the
-swing-tilt compensation switched on, so that its block is listed too), the LIPM diagram and
-the two other balance blocks, and reads every subsystem's ports. Meaning and units come from
-``MEANING`` below, keyed by port name (or ``system.port`` where a name means different things
-on different blocks). A port without an entry stops the script, so a new port cannot go
-undocumented.
+Names and sizes come from Drake: the script builds the whole-body walking diagram, the LIPM
+diagram and the two other balance blocks, and reads every subsystem's ports. Meaning and
+units come from ``MEANING`` below, keyed by port name (or ``system.port`` where a name means
+different things on different blocks). A port without an entry stops the script, so a new
+port cannot go undocumented.
 """
 
 from __future__ import annotations
 
 import argparse
-import copy
 import sys
 from pathlib import Path
 
@@ -31,10 +29,11 @@ FOOT_TARGET = "sole point x, y, z [m], roll, pitch, yaw [rad], world"
 WRENCH = "torque x, y, z [N m] then force x, y, z [N] about the ankle point, world axes"
 FEET_XY = "left x, y, right x, y [m], world"
 GAIT_PHASE = (
-    "[is_ssp (1 in an SSP, 0 in a DSP); SSP number k (from 1, odd = left support; in a DSP "
-    "the SSP just ended, 0 before the first); time in the phase [s]; then of the current or "
-    "next SSP: T_ssp [s], support foot x, y [m], F_ref,1 x, y (the planned landing, zero of "
-    "dF) [m]]. TODO(lead): becomes a named layout with the support side"
+    "`systems/gait_phase.py`: [0] SSP flag (1 in an SSP, 0 in a DSP); [1] SSP index k "
+    "(from 1; in a DSP the SSP just ended, 0 before the first); [2] time in the phase [s]; "
+    "then of the SSP in force or upcoming: [3] T_ssp [s], [4:6] support foot F0 x, y [m], "
+    "[6:8] F_ref,1 x, y (the planned landing, zero of dF) [m]; [8] support side of SSP k "
+    "(+1 left, -1 right, 0 before SSP 1)"
 )
 MEANING = {
     # the TOCABI station (diagrams/tocabi_station.py)
@@ -76,7 +75,7 @@ MEANING = {
     "measured_foot_positions": "measured sole points, " + FEET_XY + " (measured landings)",
     "foot_normal_forces": "left, right normal force [N] (early touchdown)",
     "pattern_generator.gait_phase": GAIT_PHASE,
-    "gait_phase": "gait phase (8), as `pattern_generator.gait_phase`",
+    "gait_phase": "gait phase (9), as `pattern_generator.gait_phase`",
     "cp_reference": "xi_ref x, y [m]",
     "zmp_reference": "p_ref x, y [m]",
     "com_reference": "c_ref x, y [m]",
@@ -90,6 +89,8 @@ MEANING = {
     "footstep_displacement": "dF_1, displacement of the next footstep, x, y [m]",
     "cp_end_of_ssp": "xi_T, predicted CP at the end of the SSP, x, y [m]",
     "mpc_status": "0 solved, 1 fallback used",
+    "solver_stats": "latest solve: OSQP wall time x, y axis [s], thread CPU time x, y [s] "
+    "(zeros for the CP feedback)",
     "plan": "abstract: CpMpcPlan (the last solve)",
     "cp_mpc.com": "measured CoM x, y [m] (ZMP-MPC)",
     "cp_mpc.com_velocity": "measured CoM velocity x, y [m/s] (ZMP-MPC)",
@@ -115,7 +116,7 @@ MEANING = {
     "com_velocity_desired": "c_dot_des [m/s] (z = 0)",
     "cp_desired": "xi of the desired-CoM integrator, x, y [m]",
     "com_acceleration_desired": "c_ddot_des [m/s^2] (z = 0)",
-    # whole-body IK, feed-forward, tilt compensation
+    # whole-body IK, feed-forward
     "com_target": "c_des x, y, z [m], world",
     "left_foot_target": FOOT_TARGET,
     "right_foot_target": FOOT_TARGET,
@@ -125,7 +126,6 @@ MEANING = {
     "error [rad]",
     "velocity_feedforward.desired_state": Q_DES + " (in: from the IK; out: v_des of the "
     "dropped joints set to 0)",
-    "swing_tilt_compensation.state": "plant state [q; v] (as station.state)",
     # LIPM diagram (systems/lipm_plant.py, systems/push.py)
     "zmp_command": "commanded ZMP x, y [m]",
     "external_force": "push force [N], world (z ignored)",
@@ -184,35 +184,25 @@ def whole_body():
     from diagrams.walking import build_walking_simulation
     from diagrams.walking_scenario import WalkingScenario
 
-    scenario = WalkingScenario()
-    scenario = copy.deepcopy(scenario)
-    scenario.swing_tilt_compensation.enabled = True
-    return build_walking_simulation(scenario=scenario)
+    return build_walking_simulation(scenario=WalkingScenario())
 
 
 def other_balance_blocks(sim):
-    """The CP feedback [15] and the ZMP-MPC [21] blocks, built as the walking diagram would."""
-    from systems.cp_feedback import CpFeedbackController
-    from systems.zmp_mpc import ZmpMpcController
+    """The CP feedback [15] and the ZMP-MPC [21] blocks, built as the walking diagram builds
+    them for methods 3 and 4."""
+    from diagrams.balance_loop import make_balance_block
+    from diagrams.methods import apply_method
 
-    s = sim.scenario
     return [
         (
             "cp_mpc",
-            "CP feedback",
-            CpFeedbackController(params=s.cp_feedback, com_height=s.lipm_height),
-        ),
-        (
-            "cp_mpc",
-            "ZMP-MPC",
-            ZmpMpcController(
-                params=s.zmp_mpc,
-                horizon_samples=s.zmp_mpc.horizon_samples,
-                sample_time=s.mpc.sample_time,
-                com_height=s.lipm_height,
-                max_footsteps=s.geometry.max_footsteps,
-            ),
-        ),
+            label,
+            make_balance_block(apply_method(sim.scenario, method), com_height=sim.com_height),
+        )
+        for label, method in (
+            ("CP feedback", "cp_feedback_khadiv"),
+            ("ZMP-MPC", "zmp_mpc_stepping"),
+        )
     ]
 
 
@@ -256,9 +246,7 @@ def render() -> str:
         "",
         "The station is a Diagram (`diagrams/tocabi_station.py`); its exported ports are "
         "listed (inside it: the plant, the gravity compensation of `systems/joint_pd.py`, the "
-        "pelvis push of `systems/push.py` and the fall detector of `systems/fall_detector.py`). "
-        "`swing_tilt_compensation` is built only when "
-        "`swing_tilt_compensation.enabled` is true.",
+        "pelvis push of `systems/push.py` and the fall detector of `systems/fall_detector.py`).",
         "",
         *block_table(named),
         "",
