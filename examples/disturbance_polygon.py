@@ -71,6 +71,22 @@ def direction_list(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(str(error).removeprefix("directions: ")) from None
 
 
+def make_backend(args):
+    """The trial backend of ``args.backend`` with the scenario of ``args.scenario`` and the
+    overrides of ``args.scenario_text``."""
+    if args.backend == "lipm":
+        scenario = load_lipm_scenario(str(args.scenario), overrides=args.scenario_text)
+        return LipmBackend(scenario=scenario)
+    if args.backend == "synthetic":
+        return SyntheticBackend(delay=args.synthetic_delay)
+    # whole body: WalkingScenario defaults unless --scenario names a walking YAML
+    from diagrams.walking_scenario import load_walking_scenario
+    from sweeps.wholebody import WholeBodyBackend
+
+    path = "" if args.scenario == DEFAULT_SCENARIO else str(args.scenario)
+    return WholeBodyBackend(scenario=load_walking_scenario(path, overrides=args.scenario_text))
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--setting", choices=sorted(SETTINGS), default="quick")
@@ -133,18 +149,10 @@ def main(argv=None) -> int:
         spec.validate()  # the bracket, tolerance and cases, before any backend or trial
     except ValueError as error:
         p.error(str(error))
-    if args.backend == "lipm":
-        scenario = load_lipm_scenario(str(args.scenario), overrides=args.scenario_text)
-        backend = LipmBackend(scenario=scenario)
-    elif args.backend == "synthetic":
-        backend = SyntheticBackend(delay=args.synthetic_delay)
-    else:  # whole body: WalkingScenario defaults unless --scenario names a walking YAML
-        from diagrams.walking_scenario import load_walking_scenario
-        from sweeps.wholebody import WholeBodyBackend
-
-        path = "" if args.scenario == DEFAULT_SCENARIO else str(args.scenario)
-        scenario = load_walking_scenario(path, overrides=args.scenario_text)
-        backend = WholeBodyBackend(scenario=scenario)
+    try:
+        backend = make_backend(args)
+    except ValueError as error:  # a bad scenario field: one line naming it, exit 2
+        p.error(str(error))
     out = args.out or Path("out") / f"dp_{args.backend}_{args.figure}_{args.setting}"
     out.parent.mkdir(parents=True, exist_ok=True)
     executor = "serial" if args.serial else ("dask" if args.dask is not None else "process")

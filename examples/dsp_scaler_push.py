@@ -27,7 +27,10 @@ def main(argv=None) -> int:
     parser.add_argument("--force", type=float, default=None, help="push magnitude [N]")
     args = parser.parse_args(argv)
 
-    base = load_walking_scenario(args.scenario, overrides=args.scenario_text)
+    try:
+        base = load_walking_scenario(args.scenario, overrides=args.scenario_text)
+    except ValueError as error:  # a bad field: one line naming it, exit 2
+        parser.error(str(error))
     if args.out is not None:
         base.output_dir = str(args.out)
     if args.force is not None:

@@ -154,9 +154,13 @@ def main(argv=None) -> int:
     figures = [args.figure] if args.figure else sorted(SCENARIOS)
     paths = {f: args.scenario if args.scenario is not None else SCENARIOS[f] for f in figures}
     logging.basicConfig(level=logging.ERROR)
-    scenarios = {
-        f: load_lipm_scenario(str(path), overrides=args.scenario_text) for f, path in paths.items()
-    }
+    try:
+        scenarios = {
+            f: load_lipm_scenario(str(path), overrides=args.scenario_text)
+            for f, path in paths.items()
+        }
+    except ValueError as error:  # a bad field: one line naming it, exit 2
+        p.error(str(error))
     args.out.mkdir(parents=True, exist_ok=True)
     written = []
     if "3a" in scenarios:

@@ -33,7 +33,10 @@ def main(argv=None) -> int:
     parser.add_argument("--no-stepping", action="store_true", help="fixed footsteps")
     args = parser.parse_args(argv)
 
-    scenario = load_walking_scenario(args.scenario, overrides=args.scenario_text)
+    try:
+        scenario = load_walking_scenario(args.scenario, overrides=args.scenario_text)
+    except ValueError as error:  # a bad field: one line naming it, exit 2
+        parser.error(str(error))
     if args.out is not None:
         scenario.output_dir = str(args.out)
     if args.force is not None:

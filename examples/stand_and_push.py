@@ -56,9 +56,12 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=None, help="output directory")
     args = parser.parse_args(argv)
 
-    scenario = load_scenario(
-        args.scenario, joint_names=ACTUATED_JOINT_NAMES, overrides=args.scenario_text
-    )
+    try:
+        scenario = load_scenario(
+            args.scenario, joint_names=ACTUATED_JOINT_NAMES, overrides=args.scenario_text
+        )
+    except ValueError as error:  # a bad field: one line naming it, exit 2
+        parser.error(str(error))
     if args.out is not None:
         scenario.output_dir = str(args.out)
     meshcat = Meshcat() if scenario.recording.enabled else None

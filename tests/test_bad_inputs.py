@@ -1,15 +1,16 @@
 """Bad inputs stop with one line naming the flag or field and its allowed range."""
 
+import os
+import re
 import runpy
 import subprocess
 import sys
-import time
 from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
 
-from diagrams.lipm_walking import LipmScenario
+from diagrams.lipm_walking import LipmScenario, load_lipm_scenario
 from diagrams.walking_scenario import WalkingScenario
 from sweeps.backends import SyntheticBackend
 from sweeps.disturbance_polygon import SweepSpec
@@ -75,8 +76,7 @@ def test_sweep_spec_names_repeated_directions_and_methods():
         SweepSpec(methods=("proposed", "proposed")).validate()
 
 
-def test_unreachable_dask_scheduler_fails_fast_with_one_line(tmp_path):
-    t0 = time.perf_counter()
+def test_unreachable_dask_scheduler_fails_with_one_line(tmp_path):
     run = subprocess.run(
         [sys.executable, str(EXAMPLES / "disturbance_polygon.py"), "--backend", "synthetic"]
         + ["--dask", "tcp://127.0.0.1:1", "--no-progress", "--out", str(tmp_path / "dp")],
@@ -86,12 +86,29 @@ def test_unreachable_dask_scheduler_fails_fast_with_one_line(tmp_path):
         cwd=ROOT,
         env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "MPLBACKEND": "Agg"},
     )
-    wall = time.perf_counter() - t0
     assert run.returncode != 0
-    assert wall < 10.0, wall
     lines = [line for line in run.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "tcp://127.0.0.1:1" in lines[0] and "--dask" in lines[0]
     assert "Traceback" not in run.stderr
+
+
+def test_scheduler_probe_gives_up_after_its_timeout(monkeypatch):
+    """A scheduler address that never answers (a filtered port) fails after the probe's
+    timeout, which is below the 10 s a user waits at most, not after Dask's 30 s."""
+    import socket
+
+    from sweeps import runner
+
+    asked = {}
+
+    def never_answers(address, timeout):
+        asked["timeout"] = timeout
+        raise TimeoutError("timed out")
+
+    monkeypatch.setattr(socket, "create_connection", never_answers)
+    with pytest.raises(ConnectionError, match="no Dask scheduler answered within"):
+        runner.check_scheduler("tcp://10.255.255.1:8786")
+    assert 0 < asked["timeout"] <= 10.0
 
 
 def _walk_end(scenario) -> float:
@@ -173,3 +190,59 @@ def test_lipm_example_scenario_needs_a_figure(tmp_path, capsys):
     assert stop.value.code != 0
     assert "--scenario needs --figure" in _last_error_line(capsys)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "content, says",
+    [
+        ("gait: {n_stepz: 3}\n", "scenario.gait.n_stepz: unknown field"),
+        ("gait: {n_steps: three}\n", "scenario.gait.n_steps = 'three': must be a number"),
+        ("gait: {n_steps: 3.5}\n", "scenario.gait.n_steps = 3.5: must be an integer"),
+        ("gait: [1, 2]\n", "scenario.gait: expected a mapping"),
+        ("gait: {n_steps: 3\n", "scenario: invalid YAML"),
+        ("- 1\n- 2\n", "scenario: expected a mapping of fields"),
+        ("lipm: {mass: -1.0}\n", "scenario.lipm.mass"),
+    ],
+)
+def test_lipm_loader_names_the_field_of_a_bad_file(content, says, tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(content)
+    with pytest.raises(ValueError, match=re.escape(says)):
+        load_lipm_scenario(str(path))
+
+
+def test_lipm_loader_refuses_missing_files_and_directories_and_reads_an_empty_one(tmp_path):
+    with pytest.raises(ValueError, match="does not exist"):
+        load_lipm_scenario(str(tmp_path / "missing.yaml"))
+    folder = tmp_path / "folder.yaml"
+    folder.mkdir()
+    with pytest.raises(ValueError, match="is a directory"):
+        load_lipm_scenario(str(folder))
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("")
+    assert load_lipm_scenario(str(empty)) == LipmScenario()  # every field at its default
+
+
+@pytest.mark.parametrize(
+    "script, extra",
+    [
+        ("lipm_push_recovery.py", ["--figure", "3a"]),
+        ("walk_in_place.py", []),
+        ("push_recovery.py", []),
+        ("disturbance_polygon.py", []),
+    ],
+)
+def test_examples_refuse_an_unknown_field_in_one_line(script, extra, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("gait: {n_stepz: 3}\n")
+    run = subprocess.run(
+        [sys.executable, str(EXAMPLES / script), *extra, "--scenario", str(bad)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"},
+    )
+    assert run.returncode == 2, run.stderr
+    last = run.stderr.strip().splitlines()[-1]
+    assert "scenario.gait.n_stepz: unknown field" in last
+    assert "Traceback" not in run.stderr

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_load_typed
@@ -138,14 +136,14 @@ def test_standing_pose_reaches_com_height_with_flat_feet(ik, fk, standing):
         ik_for_standing(com_height=1.2, ik=make_whole_body_ik(TOCABI))  # beyond the legs' reach
 
 
-def test_warm_started_tracking_of_a_moving_target_within_tick_budget(fk, standing):
+def test_warm_started_tracking_of_a_moving_target_within_its_iteration_budget(fk, standing):
     """Walking-like targets at 2 kHz: each tick gets only its budget of Newton iterations."""
     params = WholeBodyIkParams(max_iterations_per_tick=1)
     ik = make_whole_body_ik(TOCABI, params=params)
     t = standing_targets(com_height=COM_HEIGHT)
     ik.solve(t, standing[1], max_iterations=30)
     dt, period = 0.0005, 1.8
-    times, worst = [], (0.0, 0.0)
+    worst = (0.0, 0.0)
     for k in range(2400):  # 1.2 s: a sway of the CoM, a left foot swinging forward 10 cm
         s = 2.0 * np.pi * k * dt / period
         t.com[1] = 0.07 * np.sin(s)
@@ -153,17 +151,12 @@ def test_warm_started_tracking_of_a_moving_target_within_tick_budget(fk, standin
         t.left_foot[0] = 0.10 * np.sin(0.5 * s)
         t.left_foot[2] = 0.06 * max(0.0, np.sin(s))
         t.pelvis_rpy[2] = 0.05 * np.sin(0.5 * s)
-        t0 = time.perf_counter()
         q_joints, info = ik.solve(t)
-        times.append(time.perf_counter() - t0)
         assert info["iterations"] <= params.max_iterations_per_tick  # no catch-up needed
         if k % 40 == 0:
             errors = task_errors(fk, t, q_joints, info["q"])
             worst = (max(worst[0], errors[0]), max(worst[1], errors[1]))
-    assert worst[0] < POS_TOL and worst[1] < ROT_TOL, worst
-    median, p99 = 1e3 * np.median(times), 1e3 * np.quantile(times, 0.99)
-    print(f"IK tick median {median:.3f} ms, p99 {p99:.3f} ms")
-    assert np.median(times) < 2e-3  # generous: shared CPU; measured ~0.2 ms
+    assert worst[0] < POS_TOL and worst[1] < ROT_TOL, worst  # (its cost: bench_walking.py)
 
 
 def test_unreachable_com_height_degrades_gracefully(fk, standing):
