@@ -29,6 +29,8 @@ if str(ROOT) not in sys.path:
 from sweeps.disturbance_polygon import polygon_area  # noqa: E402
 
 RESULTS = ROOT / "results"
+from scripts.generated_doc import write_or_check  # noqa: E402
+
 OUTPUT = ROOT / "docs" / "results.md"
 
 # The code the committed whole-body results come from (its trials carry this fingerprint).
@@ -378,17 +380,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--check", action="store_true", help="exit 1 if docs/results.md is stale")
     args = p.parse_args(argv)
-    text = render()
-    if args.check:
-        current = OUTPUT.read_text() if OUTPUT.is_file() else ""
-        if current != text:
-            print(f"{OUTPUT} is stale: run scripts/make_results_md.py", file=sys.stderr)
-            return 1
-        return 0
-    OUTPUT.parent.mkdir(parents=True, exist_ok=True)
-    OUTPUT.write_text(text)
-    print(f"wrote {OUTPUT.relative_to(ROOT)}")
-    return 0
+    return write_or_check(
+        OUTPUT, render(), check=args.check, root=ROOT, command="scripts/make_results_md.py"
+    )
 
 
 if __name__ == "__main__":

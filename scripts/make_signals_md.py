@@ -22,6 +22,8 @@ if str(ROOT) not in sys.path:
 
 from pydrake.systems.framework import PortDataType  # noqa: E402
 
+from scripts.generated_doc import write_or_check  # noqa: E402
+
 OUTPUT = ROOT / "docs" / "signals.md"
 
 Q_DES = "q_des (33) [rad] then v_des (33) [rad/s] of the actuated joints, model joint order"
@@ -299,16 +301,9 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--check", action="store_true", help="exit 1 if docs/signals.md is stale")
     args = p.parse_args(argv)
-    text = render()
-    if args.check:
-        if (OUTPUT.read_text() if OUTPUT.is_file() else "") != text:
-            print(f"{OUTPUT} is stale: run scripts/make_signals_md.py", file=sys.stderr)
-            return 1
-        return 0
-    OUTPUT.parent.mkdir(parents=True, exist_ok=True)
-    OUTPUT.write_text(text)
-    print(f"wrote {OUTPUT.relative_to(ROOT)}")
-    return 0
+    return write_or_check(
+        OUTPUT, render(), check=args.check, root=ROOT, command="scripts/make_signals_md.py"
+    )
 
 
 if __name__ == "__main__":
