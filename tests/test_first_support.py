@@ -69,7 +69,7 @@ def test_lipm_right_first_walk_in_place_is_the_mirrored_left_first_one():
 
 def _whole_body_scenario(full: bool) -> WalkingScenario:
     s = WalkingScenario(name="test_first_support")
-    s.visualization.enabled = False
+    s.recording.enabled = False
     s.gait.first_support = "right"
     s.gait.n_steps = 14 if full else 4
     if not full:  # a shorter standing start: the gait clock only moves
