@@ -12,8 +12,7 @@ with the weights, see ``diagrams/methods.py``):
   CP-MPC's predicted CP at the end of the SSP; weights 500:1:1000.
 - "plan" (Khadiv et al. [24], the comparison baseline): F_nom = F_ref,1 and Khadiv's periodic
   offsets for a step d = F_ref,1 - F0 of duration T_nom: b_x = d_x / (e^{wT} - 1),
-  b_y = -d_y / (1 + e^{wT}) (the in-place/lateral-alternating form of stepping_2022's formula);
-  weights 1:5:1000 (``KHADIV_WEIGHTS``).
+  b_y = -d_y / (1 + e^{wT}) (stepping_2022's in-place form); weights 1:5:1000 (KHADIV_WEIGHTS).
 
 Freezing: once t >= T_des - t_freeze in an SSP the step location and time are frozen
 (F_fix, T_fix) and held on ``step_update`` until the SSP ends; the QP keeps running and
