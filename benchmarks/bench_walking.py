@@ -9,7 +9,10 @@
    and the fall detector, i.e. the station of diagrams/tocabi_station.py.
 2. The whole closed loop of the paper's Fig. 1 (diagrams/walking.py) walking in place
    (default 14 steps of 0.9 s, no push, no recording).
-Both run in this process, one after the other, so they see the same machine load. With
+All run in this process (the reference plant before and after the closed loop) and are timed
+by the process's CPU time (time.process_time), so that other jobs on a shared machine change
+the figures as little as possible; "x real time" is simulated seconds per CPU second, which on
+an idle core is the wall-clock rate. With
 --profile the closed loop runs under cProfile and the time per module is printed (where the
 time goes, when real time is out of reach).
 """
@@ -43,6 +46,7 @@ def bare_plant(seconds: float) -> float:
     station's plant, the desired state holding the initial pose and the gravity feed-forward
     of that pose, computed once."""
     scenario = Scenario(name="bench_bare_plant")
+    scenario.plant_config.time_step = 5e-4  # the reference: 0.5 ms whatever the default
     builder = DiagramBuilder()
     plant, scene_graph, model = add_tocabi_plant(builder, scenario=scenario)
     station = TocabiStation(  # only for its initial-pose helpers
@@ -64,9 +68,9 @@ def bare_plant(seconds: float) -> float:
     u_g = gravity.calc(plant.GetPositions(plant.GetMyContextFromRoot(root)))
     actuation.get_mutable_source_value(actuation.GetMyMutableContextFromRoot(root)).set_value(u_g)
     simulator.Initialize()
-    start = time.perf_counter()
+    start = time.process_time()
     simulator.AdvanceTo(seconds)
-    return seconds / (time.perf_counter() - start)
+    return seconds / (time.process_time() - start)
 
 
 def plant_alone(seconds: float) -> float:
@@ -74,24 +78,27 @@ def plant_alone(seconds: float) -> float:
     scenario.duration = seconds
     scenario.recording.enabled = False
     sim = build_standing_simulation(scenario=scenario)
-    start = time.perf_counter()
+    start = time.process_time()
     outcome, _ = simulate_standing(sim)
-    return outcome.end_time / (time.perf_counter() - start)
+    return outcome.end_time / (time.process_time() - start)
 
 
-def closed_loop(steps: int, profile: bool):
+def closed_loop(steps: int, profile: bool, plant_step=None, control_period=None):
     scenario = WalkingScenario(name="bench_walking")
     scenario.gait.n_steps = steps
+    if plant_step is not None:
+        scenario.plant_config.time_step = plant_step
+    scenario.control_period = control_period
     scenario.recording.enabled = False
     sim = build_walking_simulation(scenario=scenario)
     profiler = cProfile.Profile() if profile else None
-    start = time.perf_counter()
+    start = time.process_time()
     if profiler:
         profiler.enable()
     outcome, _, _ = simulate_walking(sim)
     if profiler:
         profiler.disable()
-    wall = time.perf_counter() - start
+    wall = time.process_time() - start
     return outcome, wall, profiler
 
 
@@ -120,26 +127,46 @@ def print_profile(profiler, top: int = 12) -> None:
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=14, help="steps of the walk in place")
-    parser.add_argument("--plant-seconds", type=float, default=5.0, help="plant-alone run [s]")
+    parser.add_argument("--plant-seconds", type=float, default=3.0, help="bare-plant run [s]")
     parser.add_argument("--profile", action="store_true", help="cProfile the closed loop")
-    args = parser.parse_args(argv)
-
-    bare_rate = bare_plant(args.plant_seconds)
-    print(
-        f"bare plant (standing, PD in the plant, constant inputs): {bare_rate:.2f} sim s / wall s"
+    parser.add_argument(
+        "--plant-alone", action="store_true", help="also time the station standing alone"
     )
-    plant_rate = plant_alone(args.plant_seconds)
-    print(f"plant alone (standing, PD + gravity compensation): {plant_rate:.2f} sim s / wall s")
-    outcome, wall, profiler = closed_loop(args.steps, args.profile)
+    parser.add_argument(
+        "--plant-step", type=float, help="closed loop's plant time step [s] (default: scenario's)"
+    )
+    parser.add_argument(
+        "--control-period",
+        type=float,
+        help="closed loop's control period [s] (default: scenario's)",
+    )
+    args = parser.parse_args(argv)
+    if args.steps < 1 or args.plant_seconds <= 0.0:
+        parser.error("--steps must be >= 1 and --plant-seconds > 0")
+
+    # the reference plant before and after the closed loop: both see the same machine load
+    bare_before = bare_plant(args.plant_seconds)
+    print(f"reference plant (bare, 0.5 ms SAP, constant inputs): {bare_before:.3f} x real time")
+    if args.plant_alone:
+        plant_rate = plant_alone(args.plant_seconds)
+        print(f"plant alone (standing, PD + gravity compensation): {plant_rate:.3f} x real time")
+    outcome, wall, profiler = closed_loop(
+        args.steps, args.profile, args.plant_step, args.control_period
+    )
     rate = outcome.end_time / wall
     print(
         f"closed loop, {args.steps}-step walk in place: {outcome.end_time:.2f} s simulated in "
-        f"{wall:.1f} s wall = {rate:.3f} sim s / wall s ({outcome})"
+        f"{wall:.1f} s CPU = {rate:.3f} x real time ({outcome})"
         + (" [under cProfile]" if profiler else "")
     )
     if profiler:
         print_profile(profiler)
-    return {"bare_plant": bare_rate, "plant_alone": plant_rate, "closed_loop": rate}
+    bare_after = bare_plant(args.plant_seconds)
+    print(f"reference plant again: {bare_after:.3f} x real time")
+    bare = 0.5 * (bare_before + bare_after)
+    ratio = rate / bare
+    print(f"closed loop {rate:.3f} x real time; reference plant {bare:.3f} x; ratio {ratio:.3f}")
+    return {"reference_plant": bare, "closed_loop": rate, "ratio": ratio}
 
 
 if __name__ == "__main__":

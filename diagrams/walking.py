@@ -15,7 +15,8 @@ gets the ZMP controller's weight split (alpha, 1 - alpha) as its support shares,
 SSP the swing leg carries no weight in the feed-forward.
 
 The blocks' rates and the quantities derived from the scenario are given to their
-constructors here (none is written into the scenario): the control period is the plant step,
+constructors here (none is written into the scenario): the control period is
+``scenario.tick()`` (``control_period``, by default the plant step),
 the LIPM height c_z is ``lipm_height`` or the robot's walking-ready CoM height, the swing feet
 start at y = +-gait.foot_y, and the IK differentiates its solutions unless
 ``velocity_feedforward`` is "none".
@@ -171,7 +172,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     scenario.validate(joint_names=models.ACTUATED_JOINT_NAMES)
     s = scenario
     zc = lipm_height(s)
-    dt = s.plant_config.time_step  # the control period of the 2 kHz blocks [s]
+    dt = s.tick()  # the control period of the blocks that run every tick [s]
     b = DiagramBuilder()
     station = make_tocabi_station(scenario=s.station_scenario(), meshcat=meshcat)
     st = b.AddNamedSystem("station", station.diagram)

@@ -44,7 +44,12 @@ from systems.push import Push, require_pushes_during_walk
 from systems.state_estimator import StateEstimatorParams
 from systems.step_adjustment import SteppingParams
 from systems.swing_foot import SwingFootParams
-from systems.validation import require_choice, require_in_range, require_nonnegative
+from systems.validation import (
+    require_choice,
+    require_in_range,
+    require_nonnegative,
+    require_whole_multiple,
+)
 from systems.velocity_feedforward import MODES as FEEDFORWARD_MODES
 from systems.whole_body_ik import WholeBodyIkParams
 from systems.zmp_controller import ZmpControllerParams
@@ -91,6 +96,10 @@ class WalkingScenario(Scenario):
     lipm_height: float | None = None  # c_z [m] above the sole; None = walking-ready CoM height
     run_to_walk_end: bool = True  # run until the planned walk ends + stand_after_walk [-]
     stand_after_walk: float = 1.0  # [s] standing time after the walk (run_to_walk_end)
+    # [s] period of the control chain that runs every tick (swing feet, ZMP controller,
+    # desired-CoM integrator, whole-body IK): a whole number of plant steps; None = the plant
+    # step (plant_config.time_step). The slower blocks' periods are multiples of it.
+    control_period: float | None = None
     log_period: float = 0.005  # [s] period of the signal log (npz)
     # a run that did not fall still counts as a fall if at its end the measured CP is farther
     # than this outside the support region (the robot is about to fall) [m]
@@ -114,6 +123,29 @@ class WalkingScenario(Scenario):
             f"{prefix}.final_cp_tolerance", self.final_cp_tolerance, 0.0, 1.0, unit="m"
         )
         require_in_range(f"{prefix}.log_period", self.log_period, 0.0, 0.1, unit="s", low_open=True)
+        step = self.plant_config.time_step
+        if self.control_period is not None:
+            require_in_range(
+                f"{prefix}.control_period", self.control_period, 0.0, 0.01, unit="s", low_open=True
+            )
+            require_whole_multiple(
+                f"{prefix}.control_period", self.control_period, step, "plant_config.time_step"
+            )
+        tick = self.tick()
+        for name, period in (
+            ("pattern.update_period", self.pattern.update_period),
+            ("stepping.update_period", self.stepping.update_period),
+            ("dsp_scaler.update_period", self.dsp_scaler.update_period),
+            ("mpc.sample_time", self.mpc.sample_time),
+            ("log_period", self.log_period),
+        ):
+            require_whole_multiple(f"{prefix}.{name}", period, tick, "the control period")
+
+    def tick(self) -> float:
+        """The control period [s]: ``control_period``, or the plant step if that is None."""
+        if self.control_period is None:
+            return float(self.plant_config.time_step)
+        return float(self.control_period)
 
     def resolved_pushes(self) -> list[Push]:
         """Pushes with absolute start times (the SSP form resolved on the nominal schedule)."""

@@ -21,6 +21,7 @@ double-support phase (DSP) the SSP that just ended:
   (0) in the initial DSP [-]. In a DSP the foot that has just landed is the other one.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,16 +59,19 @@ class GaitPhase:
         """The view of ``vector`` (GAIT_PHASE_SIZE entries); ValueError naming ``name`` if the
         size is wrong, an entry is not finite or the support side does not match the index."""
         v = np.asarray(vector, dtype=float).ravel()
-        require_length(name, v, GAIT_PHASE_SIZE)
-        require_finite(name, v)
+        if v.shape[0] != GAIT_PHASE_SIZE:
+            require_length(name, v, GAIT_PHASE_SIZE)
+        flag, index, time_in_phase, ssp_time, _, _, _, _, side = values = v.tolist()
+        if not math.isfinite(sum(values)):
+            require_finite(name, v)
         phase = cls(
-            is_ssp=bool(v[SSP_FLAG] > 0.5),
-            ssp_index=int(round(v[SSP_INDEX])),
-            time_in_phase=float(v[TIME_IN_PHASE]),
-            ssp_time=float(v[SSP_TIME]),
+            is_ssp=flag > 0.5,
+            ssp_index=int(round(index)),
+            time_in_phase=time_in_phase,
+            ssp_time=ssp_time,
             support_foot=v[SUPPORT_FOOT].copy(),
             reference_landing=v[REFERENCE_LANDING].copy(),
-            support_side=float(v[SUPPORT_SIDE]),
+            support_side=side,
         )
         allowed = (NO_SUPPORT,) if phase.ssp_index < 1 else (LEFT, RIGHT)
         if phase.support_side not in allowed:

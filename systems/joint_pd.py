@@ -183,6 +183,10 @@ class GravityCompensationCore:
         self.mode = mode
         self.context = plant.CreateDefaultContext()
         self.B = plant.MakeActuationMatrix()  # nv x nu, 0/1 selection
+        # B^T tau as a selection: the velocity row of each actuator, in actuator order
+        if not (np.all(np.isin(self.B, (0.0, 1.0))) and np.all(self.B.sum(axis=0) == 1.0)):
+            raise ValueError("GravityCompensationCore needs one velocity per actuator (B 0/1)")
+        self._actuated_rows = np.argmax(self.B, axis=0)
         self.base_rows = _base_velocity_rows(plant, base_body_name)
         self.total_mass = float(plant.CalcTotalMass(self.context))
         self.foot_frames = [plant.GetBodyByName(n).body_frame() for n in foot_body_names]
@@ -247,7 +251,7 @@ class GravityCompensationCore:
                 wrenches = self.foot_wrenches(tau_g, s, jacobians)
                 for J, w in zip(jacobians, wrenches, strict=True):
                     tau += J.T @ w
-        return -(self.B.T @ tau)
+        return -tau[self._actuated_rows]
 
 
 class GravityCompensation(LeafSystem):

@@ -381,10 +381,17 @@ class SwingFootTrajectory(LeafSystem):
         self._xd = self.DeclareDiscreteState(self._core.initial_state())
         self.DeclarePeriodicDiscreteUpdateEvent(self._core.control_period, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
+        # the state after this tick's inputs, shared by the update and the outputs (one
+        # advance per tick), and the outputs evaluated at it
+        self._next = self.DeclareCacheEntry(
+            "swing foot state advanced by the inputs",
+            ValueProducer(allocate=lambda: AbstractValue.Make((None, None)), calc=self._advance),
+            {self.xd_ticket(), self.all_input_ports_ticket()},
+        )
         self._cache = self.DeclareCacheEntry(
             "swing foot poses and rates",
             ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(20)), calc=self._calc),
-            {self.xd_ticket(), self.all_input_ports_ticket()},
+            {self._next.ticket()},
         )
         ticket = {self._cache.ticket()}
         for side, o in (("left", 0), ("right", 10)):
@@ -396,7 +403,8 @@ class SwingFootTrajectory(LeafSystem):
                     prerequisites_of_calc=ticket,
                 )
 
-    def _advance(self, context) -> np.ndarray:
+    def _advance(self, context, abstract_value) -> None:
+        """(advanced state, gait phase view) at this context."""
         gait = self._gait.Eval(context)
         phase = GaitPhase.from_vector(gait)
         if self._step.HasValue(context):
@@ -408,12 +416,12 @@ class SwingFootTrajectory(LeafSystem):
             target, landing = phase.reference_landing, phase.ssp_time
         feet = self._feet.Eval(context) if self._feet.HasValue(context) else None
         x = context.get_discrete_state(self._xd).get_value()
-        return self._core.advance(x, gait, target, float(landing), feet), phase
+        abstract_value.set_value((self._core.advance(x, gait, target, float(landing), feet), phase))
 
     def _update(self, context, discrete_state):
-        x, _ = self._advance(context)
+        x, _ = self._next.Eval(context)
         discrete_state.get_mutable_vector(self._xd).SetFromVector(x)
 
     def _calc(self, context, abstract_value):
-        x, phase = self._advance(context)
+        x, phase = self._next.Eval(context)
         abstract_value.set_value(self._core.evaluate(x, phase.time_in_phase))

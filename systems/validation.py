@@ -7,6 +7,7 @@ hang deep inside a simulation.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 import numpy as np
@@ -18,9 +19,15 @@ def _fmt(value) -> str:
 
 def require_finite(name: str, value) -> None:
     """Raise unless every entry of ``value`` is a finite number."""
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} = {_fmt(value)}: must be finite (no NaN or inf)")
+    if type(value) is float:  # the common scalar case, without numpy's overhead
+        if math.isfinite(value):
+            return
+    else:
+        arr = np.asarray(value, dtype=float)
+        # a finite sum means every entry is finite; an overflowing sum gets the exact test
+        if math.isfinite(sum(arr.ravel().tolist())) or np.isfinite(arr).all():
+            return
+    raise ValueError(f"{name} = {_fmt(value)}: must be finite (no NaN or inf)")
 
 
 def require_positive(name: str, value, *, unit: str = "") -> None:
@@ -64,7 +71,7 @@ def require_in_range(
 
 def require_length(name: str, value: Iterable, length: int) -> None:
     """Raise unless ``value`` has exactly ``length`` entries."""
-    n = len(list(value))
+    n = len(value) if hasattr(value, "__len__") else len(list(value))
     if n != length:
         raise ValueError(f"{name} has {n} entries: must have exactly {length}")
 
@@ -82,3 +89,13 @@ def require_choice(name: str, value: str, choices: Iterable[str]) -> None:
     choices = list(choices)
     if value not in choices:
         raise ValueError(f"{name} = {value!r}: must be one of {choices}")
+
+
+def require_whole_multiple(name: str, value: float, unit_value: float, unit_name: str) -> None:
+    """Raise unless ``value`` is a whole number (>= 1) of ``unit_value`` (relative 1e-9)."""
+    require_positive(name, value, unit="s")
+    n = round(value / unit_value)
+    if n < 1 or abs(value - n * unit_value) > 1e-9 * max(value, unit_value):
+        raise ValueError(
+            f"{name} = {value:g} s: must be a whole number of {unit_name} ({unit_value:g} s)"
+        )

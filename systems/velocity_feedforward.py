@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
+from systems.gait_phase import GAIT_PHASE_SIZE, SSP_FLAG, SUPPORT_SIDE, GaitPhase
 from systems.validation import require_choice
 
 MODES = ("none", "legs_without_ankles", "legs_swing_ankle", "all")
@@ -123,8 +123,17 @@ class VelocityFeedforward(LeafSystem):
         self._in = self.DeclareVectorInputPort("desired_state", 2 * n)
         self._gait = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
         self.DeclareVectorOutputPort("desired_state", BasicVector(2 * n), self._calc)
+        self._masks = {}  # (is_ssp, support side) -> mask: a memo of a pure function
 
     def _calc(self, context, output):
         x = np.array(self._in.Eval(context), dtype=float)
-        x[self._n :] *= feedforward_mask(self.mode, self._gait.Eval(context), self.joints)
+        x[self._n :] *= self._mask(self._gait.Eval(context))
         output.SetFromVector(x)
+
+    def _mask(self, gait_phase) -> np.ndarray:
+        """`feedforward_mask`, kept per (SSP flag, support side): it depends on nothing else."""
+        key = (gait_phase[SSP_FLAG] > 0.5, gait_phase[SUPPORT_SIDE])
+        mask = self._masks.get(key)
+        if mask is None:
+            mask = self._masks[key] = feedforward_mask(self.mode, gait_phase, self.joints)
+        return mask

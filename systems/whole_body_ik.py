@@ -449,8 +449,11 @@ class WholeBodyIkSystem(LeafSystem):
                 ("pelvis_orientation_target", 3),
             )
         ]
+        # Not time: the output holds between updates (a zero-order hold when the plant steps
+        # faster than `update_period`); every update writes the memory, which re-solves.
         tickets = {port.ticket() for port in self._ports}
-        tickets |= {self.time_ticket(), self.discrete_state_ticket(self._memory)}
+        tickets |= {self.discrete_state_ticket(self._memory)}
+        self._period = float(update_period)
         self._cache = self.DeclareCacheEntry(
             "whole-body IK solution",
             ValueProducer(
@@ -465,7 +468,7 @@ class WholeBodyIkSystem(LeafSystem):
 
     def _calc_solution(self, context, value) -> None:
         """[desired_state (2 n), ik_status (3), memory after this solve] at this context."""
-        t = context.get_time()
+        t = self._tick_time(context.get_time())
         x_in = np.concatenate([port.Eval(context) for port in self._ports])
         targets = IkTargets(
             com=x_in[0:3], left_foot=x_in[3:9], right_foot=x_in[9:15], pelvis_rpy=x_in[15:18]
@@ -500,6 +503,12 @@ class WholeBodyIkSystem(LeafSystem):
         out[m + 2 : m + 2 + n] = q_prev
         out[m + 2 + n :] = info["q"]
         value.set_value(out)
+
+    def _tick_time(self, t: float) -> float:
+        """The latest update time at or before t (t itself at an update)."""
+        k = math.floor(t / self._period + 1e-6)
+        tick = k * self._period
+        return t if abs(t - tick) <= 1e-9 * max(1.0, t) else tick
 
     def _store_memory(self, context, state) -> EventStatus:
         """The periodic update: keep what the output computed at this context."""

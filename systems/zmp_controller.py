@@ -52,7 +52,8 @@ Ports of `ZmpController`:
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import require_finite, require_in_range, require_positive
@@ -208,8 +209,9 @@ class ZmpControllerCore:
         h = self.params.wrench_reference_height
         return np.array([w[0] - h * w[4], w[1] + h * w[3]])
 
-    def update(self, x, p0, gait_phase, feet, wrench_l, wrench_r) -> np.ndarray:
-        """One control period of (a), (b), (c): the new state."""
+    def update(self, x, p0, gait_phase, feet, wrench_l, wrench_r, loads=None) -> np.ndarray:
+        """One control period of (a), (b), (c): the new state. ``loads``: this tick's
+        ``desired_loads(x, p0, gait_phase, feet)`` if already computed."""
         p = self.params
         _require_all_finite(
             (
@@ -220,7 +222,9 @@ class ZmpControllerCore:
                 ("right_foot_wrench", wrench_r),
             )
         )
-        alpha, f_l, f_r, tau_l, tau_r = self.desired_loads(x, p0, gait_phase, feet, checked=True)
+        if loads is None:
+            loads = self.desired_loads(x, p0, gait_phase, feet, checked=True)
+        alpha, f_l, f_r, tau_l, tau_r = loads
         phase = GaitPhase.from_vector(gait_phase)
         ssp, left_support = phase.is_ssp, phase.left_support
         err = np.zeros(4)
@@ -275,7 +279,15 @@ class ZmpController(LeafSystem):
         loads_deps = {self.xd_ticket()} | {
             self.input_port_ticket(port.get_index()) for port in (self._zmp, self._gait, self._feet)
         }
-        self.DeclareVectorOutputPort("desired_foot_loads", 7, self._calc_loads, loads_deps)
+        # this tick's loads, shared by the update and the output (one split per tick)
+        self._loads = self.DeclareCacheEntry(
+            "desired foot loads",
+            ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=self._desired_loads),
+            loads_deps,
+        )
+        self.DeclareVectorOutputPort(
+            "desired_foot_loads", 7, self._calc_loads, {self._loads.ticket()}
+        )
 
     def _x(self, context):
         return context.get_discrete_state(self._xd).get_value()
@@ -297,14 +309,20 @@ class ZmpController(LeafSystem):
             self._feet.Eval(context),
             self._wl.Eval(context),
             self._wr.Eval(context),
+            loads=self._loads.Eval(context),
         )
         discrete_state.get_mutable_vector(self._xd).SetFromVector(x)
 
-    def _calc_loads(self, context, output):
-        alpha, f_l, f_r, tau_l, tau_r = self._core.desired_loads(
-            self._x(context),
-            self._zmp.Eval(context),
-            self._gait.Eval(context),
-            self._feet.Eval(context),
+    def _desired_loads(self, context, abstract_value):
+        abstract_value.set_value(
+            self._core.desired_loads(
+                self._x(context),
+                self._zmp.Eval(context),
+                self._gait.Eval(context),
+                self._feet.Eval(context),
+            )
         )
+
+    def _calc_loads(self, context, output):
+        alpha, f_l, f_r, tau_l, tau_r = self._loads.Eval(context)
         output.SetFromVector([alpha, f_l, tau_l[0], tau_l[1], f_r, tau_r[0], tau_r[1]])
