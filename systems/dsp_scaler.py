@@ -18,6 +18,11 @@ error of about 2 cm took T_dsp from 0.3 s to 0.14 s, s ~ 0.53) gives
 K_s,x = sqrt(0.5) D_s / (e (1 - e^{-2})) = 818 1/(m s). K_s,y keeps the published x/y ratio
 (350:100): 234 1/(m s).
 
+Switch: ``enabled`` (the constructor's) is the default of a numeric Context parameter of
+:class:`DspScaler`; :meth:`DspScaler.set_enabled` flips it in one Context at run time (off:
+the input error is 0, S decays, and T_dsp^opt is the nominal T_dsp from the next output on,
+except that a T_dsp already latched for the current DSP is held to its end).
+
 Integration: S is discrete state updated every ``update_period`` with the exact discretisation
 of the linear ODE for an error held constant over the period:
 S+ = S e^{-D h} + (K e / D)(1 - e^{-D h}).
@@ -26,7 +31,7 @@ S+ = S e^{-D h} + (K e / D)(1 - e^{-D h}).
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterIndex
 
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import (
@@ -91,9 +96,13 @@ class DspScalerCore:
         x[_T_LATCHED] = self.nominal_dsp_time
         return x
 
-    def scaled_time(self, scale_state) -> tuple[float, float]:
-        """(T_dsp^opt, s_effective) from S: s = ||S||^2 clamped, T = T_dsp (1 - s) >= min."""
-        if not self.enabled:
+    def _is_on(self, enabled: bool | None) -> bool:
+        return self.enabled if enabled is None else bool(enabled)
+
+    def scaled_time(self, scale_state, *, enabled: bool | None = None) -> tuple[float, float]:
+        """(T_dsp^opt, s_effective) from S: s = ||S||^2 clamped, T = T_dsp (1 - s) >= min.
+        ``enabled`` overrides the constructor's switch (None: keep it)."""
+        if not self._is_on(enabled):
             return self.nominal_dsp_time, 0.0
         s = min(float(np.dot(scale_state, scale_state)), self.params.max_scale)
         t_min = min(self.params.min_dsp_time, self.nominal_dsp_time)
@@ -106,8 +115,11 @@ class DspScalerCore:
         is_ssp, t = phase.is_ssp, phase.time_in_phase
         return bool(is_ssp and t >= float(step_update[2]) - self.params.freeze_time - 1e-9)
 
-    def update(self, state, *, optimal_step, step_update, gait_phase) -> np.ndarray:
-        """Advance S by one period (exact discretisation) and latch T_dsp^opt at SSP end."""
+    def update(
+        self, state, *, optimal_step, step_update, gait_phase, enabled: bool | None = None
+    ) -> np.ndarray:
+        """Advance S by one period (exact discretisation) and latch T_dsp^opt at SSP end.
+        ``enabled`` overrides the constructor's switch (None: keep it)."""
         for name, value, n in (
             ("optimal_step", optimal_step, 5),
             ("step_update", step_update, 3),
@@ -120,7 +132,8 @@ class DspScalerCore:
         opt, fix, g = (np.asarray(v, float) for v in (optimal_step, step_update, gait_phase))
         is_ssp = GaitPhase.from_vector(g).is_ssp
         error = np.zeros(2)
-        if self.enabled and self.in_window(gait_phase=g, step_update=fix):
+        on = self._is_on(enabled)
+        if on and self.in_window(gait_phase=g, step_update=fix):
             error = np.abs(opt[:2] - fix[:2])
         new[_S] = scale_state_closed_form(
             s0=prev[_S],
@@ -131,19 +144,20 @@ class DspScalerCore:
         )
         if not is_ssp and prev[_PREV_SSP] > 0.5:  # the SSP just ended: latch for this DSP
             new[_LATCHED] = 1.0
-            new[_T_LATCHED] = self.scaled_time(prev[_S])[0]
+            new[_T_LATCHED] = self.scaled_time(prev[_S], enabled=on)[0]
         elif is_ssp:
             new[_LATCHED] = 0.0
         new[_PREV_SSP] = 1.0 if is_ssp else 0.0
         return new
 
-    def outputs(self, state) -> tuple[float, float]:
-        """(dsp_time, dsp_scale) from the state: latched in a DSP, live in an SSP."""
+    def outputs(self, state, *, enabled: bool | None = None) -> tuple[float, float]:
+        """(dsp_time, dsp_scale) from the state: latched in a DSP, live in an SSP.
+        ``enabled`` overrides the constructor's switch (None: keep it)."""
         x = np.asarray(state, float)
         if x[_LATCHED] > 0.5:
             t = float(x[_T_LATCHED])
             return t, 1.0 - t / self.nominal_dsp_time
-        return self.scaled_time(x[_S])
+        return self.scaled_time(x[_S], enabled=enabled)
 
 
 class DspScaler(LeafSystem):
@@ -152,17 +166,23 @@ class DspScaler(LeafSystem):
     Inputs: ``optimal_step`` (5), ``step_update`` (3), ``gait_phase`` (systems/gait_phase.py).
     Outputs (from the state): ``dsp_time`` (1: T_dsp^opt of the DSP after the current SSP),
     ``dsp_scale`` (1: the effective s = 1 - T_dsp^opt / T_dsp).
+    Parameter: the on/off switch (numeric, 1: 1.0 on / 0.0 off; default ``enabled``), read
+    with :meth:`is_enabled` and set with :meth:`set_enabled`.
     """
 
     def __init__(self, *, params: DspScalerParams, nominal_dsp_time: float, enabled: bool = True):
         super().__init__()
         self.core = DspScalerCore(params=params, nominal_dsp_time=nominal_dsp_time, enabled=enabled)
         self._state = self.DeclareDiscreteState(self.core.initial_state())
+        self._enabled = self.DeclareNumericParameter(BasicVector([1.0 if enabled else 0.0]))
         self._opt = self.DeclareVectorInputPort("optimal_step", 5).get_index()
         self._fix = self.DeclareVectorInputPort("step_update", 3).get_index()
         self._phase = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE).get_index()
         self.DeclarePeriodicDiscreteUpdateEvent(params.update_period, 0.0, self._update)
-        tickets = {self.discrete_state_ticket(self._state)}
+        tickets = {
+            self.discrete_state_ticket(self._state),
+            self.numeric_parameter_ticket(NumericParameterIndex(self._enabled)),
+        }
         self.DeclareVectorOutputPort(
             "dsp_time", 1, self._make_output(0), prerequisites_of_calc=tickets
         )
@@ -172,7 +192,8 @@ class DspScaler(LeafSystem):
 
     def _make_output(self, which: int):
         def calc(context, output: BasicVector):
-            values = self.core.outputs(context.get_discrete_state(self._state).value())
+            state = context.get_discrete_state(self._state).value()
+            values = self.core.outputs(state, enabled=self.is_enabled(context))
             output.SetAtIndex(0, values[which])
 
         return calc
@@ -183,5 +204,14 @@ class DspScaler(LeafSystem):
             optimal_step=self.get_input_port(self._opt).Eval(context),
             step_update=self.get_input_port(self._fix).Eval(context),
             gait_phase=self.get_input_port(self._phase).Eval(context),
+            enabled=self.is_enabled(context),
         )
         discrete_state.get_mutable_vector(self._state).SetFromVector(new)
+
+    def is_enabled(self, context) -> bool:
+        """The switch in ``context`` (this system's context)."""
+        return bool(context.get_numeric_parameter(self._enabled).GetAtIndex(0) > 0.5)
+
+    def set_enabled(self, context, enabled: bool) -> None:
+        """Turn eq. (8) on or off in ``context`` (this system's context) from now on."""
+        context.get_mutable_numeric_parameter(self._enabled).SetAtIndex(0, 1.0 if enabled else 0.0)

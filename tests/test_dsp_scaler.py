@@ -151,6 +151,42 @@ def test_leaf_system_integrates_constant_error_in_window():
     assert scaler.GetOutputPort("dsp_time").Eval(ctx)[0] == pytest.approx(T_DSP * (1 - s))
 
 
+def run_leaf_system(*, enabled, switch=None):
+    """dsp_time and dsp_scale of a DspScaler after 50 ms of a constant 1.5 cm error inside the
+    window; ``switch`` (if given) is set with set_enabled before the run."""
+    builder = DiagramBuilder()
+    scaler = builder.AddSystem(
+        DspScaler(params=DspScalerParams(), nominal_dsp_time=T_DSP, enabled=enabled)
+    )
+    for name, value in (
+        ("optimal_step", [0.015, -0.1225, T_SSP, 0.0, 0.03]),
+        ("step_update", [0.0, -0.1225, T_SSP]),
+        ("gait_phase", gait(True, 0.55)),
+    ):
+        src = builder.AddSystem(ConstantVectorSource(np.asarray(value, float)))
+        builder.Connect(src.get_output_port(), scaler.GetInputPort(name))
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    ctx = diagram.GetSubsystemContext(scaler, sim.get_mutable_context())
+    assert scaler.is_enabled(ctx) is bool(enabled)  # the default is the constructor's
+    if switch is not None:
+        scaler.set_enabled(ctx, switch)
+        assert scaler.is_enabled(ctx) is switch
+    sim.AdvanceTo(0.05 + 1e-9)
+    ctx = diagram.GetSubsystemContext(scaler, sim.get_context())
+    return tuple(float(scaler.GetOutputPort(p).Eval(ctx)[0]) for p in ("dsp_time", "dsp_scale"))
+
+
+def test_context_switch_turns_the_scaler_on_and_off():
+    on = run_leaf_system(enabled=True)
+    assert on[0] < T_DSP - 0.01 and on[1] > 0.0  # it acts on this error
+    off_by_constructor = run_leaf_system(enabled=False)
+    assert off_by_constructor == (T_DSP, 0.0)
+    assert run_leaf_system(enabled=True, switch=False) == off_by_constructor
+    assert run_leaf_system(enabled=False, switch=True) == on
+    assert run_leaf_system(enabled=True, switch=True) == on
+
+
 def test_params_validate_names_field():
     with pytest.raises(ValueError, match="dsp_scaler.max_scale"):
         DspScalerParams(max_scale=1.0).validate()
