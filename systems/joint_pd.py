@@ -188,6 +188,8 @@ class GravityCompensationCore:
             raise ValueError("GravityCompensationCore needs one velocity per actuator (B 0/1)")
         self._actuated_rows = np.argmax(self.B, axis=0)
         self.base_rows = _base_velocity_rows(plant, base_body_name)
+        rows = self.base_rows  # contiguous (a floating base): a slice is a view, not a copy
+        self._base_slice = slice(int(rows[0]), int(rows[-1]) + 1) if len(rows) else slice(0, 0)
         self.total_mass = float(plant.CalcTotalMass(self.context))
         self.foot_frames = [plant.GetBodyByName(n).body_frame() for n in foot_body_names]
         self.sole_points = [np.asarray(p, dtype=float).reshape(3) for p in sole_centre_in_foot]
@@ -212,16 +214,17 @@ class GravityCompensationCore:
         """Foot wrenches w_i (6: torque, force; world, at the sole centre) balancing the base
         rows, weighted minimum norm with weight share s_i per foot."""
         jacobians = self.foot_jacobians() if jacobians is None else jacobians
-        A = [J[:, self.base_rows].T for J in jacobians]  # 6 x 6 each
-        G = np.zeros((6, 6))
-        for s, Ai in zip(shares, A, strict=True):
-            G += s * (Ai @ Ai.T)
-        b = -tau_g[self.base_rows]
+        base = self._base_slice
+        Jb = [J[:, base] for J in jacobians]  # 6 x 6 each: A_i = Jb_i^T
+        G = shares[0] * (Jb[0].T @ Jb[0])
+        for s, Ji in zip(shares[1:], Jb[1:], strict=True):
+            G += s * (Ji.T @ Ji)
+        b = -tau_g[base]
         try:
             y = np.linalg.solve(G, b)
         except np.linalg.LinAlgError:  # e.g. a singular foot Jacobian: least squares
             y = np.linalg.lstsq(G, b, rcond=None)[0]
-        return [s * (Ai.T @ y) for s, Ai in zip(shares, A, strict=True)]
+        return [s * (Ji @ y) for s, Ji in zip(shares, Jb, strict=True)]
 
     def calc(
         self,
@@ -246,11 +249,11 @@ class GravityCompensationCore:
         if self.mode == "contact":
             n = len(self.foot_frames)
             s = np.full(n, 1.0 / n) if shares is None else np.clip(np.asarray(shares), 0, 1)
-            if np.sum(s) > 1e-9:
+            if s.sum() > 1e-9:
                 jacobians = self.foot_jacobians()
                 wrenches = self.foot_wrenches(tau_g, s, jacobians)
                 for J, w in zip(jacobians, wrenches, strict=True):
-                    tau += J.T @ w
+                    tau += w @ J  # J^T w
         return -tau[self._actuated_rows]
 
 

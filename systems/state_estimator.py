@@ -157,6 +157,7 @@ class StateEstimator:
         self._instances = [model_instance] if model_instance is not None else None
         self._feet = [plant.GetBodyByName(n) for n in foot_bodies]
         self._foot_index = [int(b.index()) for b in self._feet]
+        self._foot_of = {index: k for k, index in enumerate(self._foot_index)}
         self._foot_geoms = [set(plant.GetCollisionGeometriesForBody(b)) for b in self._feet]
         self.state_size = (
             plant.num_multibody_states(model_instance)
@@ -193,19 +194,20 @@ class StateEstimator:
 
     def foot_wrenches(self, contact_results, ankle_points) -> list[np.ndarray]:
         """Each foot's contact wrench (6: torque, force; world axes) about its ankle point."""
-        left, right = self._foot_index
+        foot_of = self._foot_of  # body index -> 0 (left) / 1 (right)
         points, forces = ([], []), ([], [])  # per foot: contact points, forces ON the foot
+        pair = contact_results.point_pair_contact_info
         for i in range(contact_results.num_point_pair_contacts()):
-            info = contact_results.point_pair_contact_info(i)
-            a, b = int(info.bodyA_index()), int(info.bodyB_index())
-            if b == left or b == right:  # contact_force() is on body B at the point, world
-                k, force = (0 if b == left else 1), info.contact_force()
-            elif a == left or a == right:
-                k, force = (0 if a == left else 1), -info.contact_force()
+            info = pair(i)
+            k = foot_of.get(int(info.bodyB_index()))
+            if k is not None:  # contact_force() is on body B at the point, world
+                forces[k].append(info.contact_force())
             else:
-                continue
+                k = foot_of.get(int(info.bodyA_index()))
+                if k is None:
+                    continue
+                forces[k].append(-info.contact_force())
             points[k].append(info.contact_point())
-            forces[k].append(force)
         wrenches = []
         for k in range(2):
             if forces[k]:

@@ -65,7 +65,13 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
-from systems.validation import require_choice, require_finite, require_in_range, require_length
+from systems.validation import (
+    require_all_finite,
+    require_choice,
+    require_finite,
+    require_in_range,
+    require_length,
+)
 
 
 @dataclass
@@ -151,13 +157,6 @@ def cubic_hermite(p0, v0, p1, v1, t0: float, t1: float, t: float):
     return p, v, a
 
 
-def _require_all_finite(named) -> None:
-    """Fast finiteness check of several inputs; names the bad one."""
-    if not np.isfinite(np.concatenate([np.ravel(v) for _, v in named])).all():
-        for name, v in named:
-            require_finite(name, v)
-
-
 def height_profile(s: float, z_lift: float, z_land: float, apex: float):
     """Swing height z(s) and dz/ds, d2z/ds2 for the phase s in [0, 1].
 
@@ -222,7 +221,7 @@ class SwingFootCore:
         p = self.params
         x = np.array(x, dtype=float)
         gait_phase = np.asarray(gait_phase, dtype=float)
-        _require_all_finite(
+        require_all_finite(
             (
                 ("gait_phase", gait_phase),
                 ("swing target F_des", target_xy),

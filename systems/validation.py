@@ -99,3 +99,14 @@ def require_whole_multiple(name: str, value: float, unit_value: float, unit_name
         raise ValueError(
             f"{name} = {value:g} s: must be a whole number of {unit_name} ({unit_value:g} s)"
         )
+
+
+def require_all_finite(named) -> None:
+    """``require_finite`` for several (name, value) pairs at the cost of one sum; names the
+    first bad one."""
+    total = 0.0
+    for _, value in named:
+        total += value if type(value) is float else sum(np.ravel(value).tolist())
+    if not math.isfinite(total):
+        for name, value in named:
+            require_finite(name, value)

@@ -229,6 +229,7 @@ class WholeBodyIk:
         self._w[3:15] = self.params.foot_task_weight
         self._dv = np.zeros(self._nv)
         self._q_eval = None  # q at which the cached kinematics below were computed
+        self._jacobians_current = False  # the foot and pelvis Jacobian rows are at _q_eval
         self._com = np.zeros(3)
         self._R = [np.eye(3)] * 3  # left foot, right foot, pelvis rotations
         self._p = [np.zeros(3)] * 2  # left, right sole points
@@ -246,27 +247,40 @@ class WholeBodyIk:
         return q
 
     def _evaluate(self, q: np.ndarray) -> None:
-        """Kinematics and the stacked Jacobian at q (skipped if q is where we last evaluated)."""
+        """Kinematics (CoM, sole points, rotations) at q (skipped if q is where we last
+        evaluated); the Jacobians follow on demand (`_jacobians`)."""
         if self._q_eval is not None and np.array_equal(q, self._q_eval):
             return
-        plant, ctx, W, kV = self.plant, self._ctx, self._W, JacobianWrtVariable.kV
+        plant, ctx = self.plant, self._ctx
         plant.SetPositions(ctx, q)
         self._com = plant.CalcCenterOfMassPositionInWorld(ctx)
-        J, sel = self._J, self._sel_v
-        J[0:3] = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kV, W, W)[:, sel]
         for k, body in enumerate((self._lfoot, self._rfoot)):
             X = plant.EvalBodyPoseInWorld(ctx, body)
             R = X.rotation().matrix()
             self._R[k] = R
             self._p[k] = X.translation() + R @ self._p_sole_F
+        self._R[2] = plant.EvalBodyPoseInWorld(ctx, self._pelvis).rotation().matrix()
+        self._q_eval = q.copy()
+        self._jacobians_current = False
+
+    def _jacobians(self, *, com: bool) -> None:
+        """The foot and pelvis rows of the stacked Jacobian at the evaluated q, and with
+        ``com`` the CoM rows too (else they keep their last value: one CoM Jacobian, the most
+        expensive of them, per solve)."""
+        plant, ctx, W, kV = self.plant, self._ctx, self._W, JacobianWrtVariable.kV
+        J, sel = self._J, self._sel_v
+        if com:
+            J[0:3] = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kV, W, W)[:, sel]
+        if self._jacobians_current:
+            return
+        for k, body in enumerate((self._lfoot, self._rfoot)):
             Jk = plant.CalcJacobianSpatialVelocity(ctx, kV, body.body_frame(), self._p_sole_F, W, W)
             J[3 + 6 * k : 9 + 6 * k] = Jk[:, sel]
-        self._R[2] = plant.EvalBodyPoseInWorld(ctx, self._pelvis).rotation().matrix()
         Jp = plant.CalcJacobianSpatialVelocity(
             ctx, kV, self._pelvis.body_frame(), np.zeros(3), W, W
         )
         J[15:18] = Jp[:3, sel]
-        self._q_eval = q.copy()
+        self._jacobians_current = True
 
     def _errors(self, com, R_des, p_des) -> tuple[float, float]:
         e = self._e
@@ -310,6 +324,7 @@ class WholeBodyIk:
                 if not (catch_up and it < p.max_iterations_catch_up):
                     break
             previous = error
+            self._jacobians(com=it == 0)
             J, e = self._w[:, None] * self._J, self._w * self._e  # weighted rows
             lm = self._damping_eye * (1.0 + p.error_damping * float(e @ e) / p.damping)
             step = J.T @ np.linalg.solve(J @ J.T + lm, e)

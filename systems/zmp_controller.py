@@ -56,7 +56,11 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
-from systems.validation import require_finite, require_in_range, require_positive
+from systems.validation import (
+    require_all_finite,
+    require_in_range,
+    require_positive,
+)
 
 
 @dataclass
@@ -109,13 +113,6 @@ class ZmpControllerParams:
 
 def _clamp(v: float, limit: float) -> float:
     return limit if v > limit else (-limit if v < -limit else v)
-
-
-def _require_all_finite(named) -> None:
-    """Fast finiteness check of several inputs; names the bad one."""
-    if not np.isfinite(np.concatenate([np.ravel(v) for _, v in named])).all():
-        for name, v in named:
-            require_finite(name, v)
 
 
 def distribution_ratio(p0, left_xy, right_xy) -> float:
@@ -193,7 +190,7 @@ class ZmpControllerCore:
     def desired_loads(self, x, p0, gait_phase, feet, *, checked=False):
         """(alpha, f_L, f_R, tau_L, tau_R) for this tick (alpha filtered from x[0] in DSP)."""
         if not checked:
-            _require_all_finite(
+            require_all_finite(
                 (("desired_zmp", p0), ("gait_phase", gait_phase), ("foot_positions", feet))
             )
         raw, ssp = self._raw_alpha(p0, gait_phase, feet)
@@ -213,7 +210,7 @@ class ZmpControllerCore:
         """One control period of (a), (b), (c): the new state. ``loads``: this tick's
         ``desired_loads(x, p0, gait_phase, feet)`` if already computed."""
         p = self.params
-        _require_all_finite(
+        require_all_finite(
             (
                 ("desired_zmp", p0),
                 ("gait_phase", gait_phase),
