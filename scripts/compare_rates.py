@@ -97,7 +97,8 @@ def parse_setting(text: str) -> tuple[float, float]:
     try:
         step, period = (float(v) for v in text.split(":"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be <plant step>:<control period> [s]")
+        msg = f"{text!r}: must be <plant step>:<control period> [s]"
+        raise argparse.ArgumentTypeError(msg) from None
     return step, period
 
 
