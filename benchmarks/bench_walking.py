@@ -1,20 +1,22 @@
-"""Benchmark: closed-loop walking, simulated seconds per wall second, beside the plant alone.
+"""Benchmark: the closed loop's real-time rate beside a reference plant, and their ratio.
 
-    python benchmarks/bench_walking.py [--steps 14] [--plant-seconds 5] [--profile]
+    python benchmarks/bench_walking.py [--steps 14] [--plant-seconds 3] [--profile]
+                                       [--plant-step S --control-period S] [--plant-alone]
 
-0. The bare plant: TOCABI standing under the 2 kHz joint PD (SAP, 0.5 ms) with CONSTANT
-   inputs (desired state and the gravity feed-forward of the initial pose): no Python system
-   at all, so this is the floor that no controller written as Python LeafSystems can beat.
-1. The plant alone: the same with the 2 kHz contact gravity compensation (a Python system)
-   and the fall detector, i.e. the station of diagrams/tocabi_station.py.
-2. The whole closed loop of the paper's Fig. 1 (diagrams/walking.py) walking in place
-   (default 14 steps of 0.9 s, no push, no recording).
-All run in this process (the reference plant before and after the closed loop) and are timed
-by the process's CPU time (time.process_time), so that other jobs on a shared machine change
-the figures as little as possible; "x real time" is simulated seconds per CPU second, which on
-an idle core is the wall-clock rate. With
---profile the closed loop runs under cProfile and the time per module is printed (where the
-time goes, when real time is out of reach).
+1. The reference plant: TOCABI standing under the joint PD (SAP, 0.5 ms, whatever the
+   scenario default) with CONSTANT inputs (desired state and the gravity feed-forward of the
+   initial pose): no Python system at all. It is run before and after the closed loop.
+2. The whole closed loop of the paper's Fig. 1 (diagrams/walking.py) walking in place at the
+   scenario's rates (default 14 steps of 0.9 s, no push, no recording).
+(--plant-alone: also the station standing with its Python gravity compensation.)
+Each is timed by the process's CPU time (time.process_time), so that other jobs on a shared
+machine change the figures as little as possible: "x real time" is simulated seconds per CPU
+second, the wall-clock rate on an idle core. The last line is
+
+    closed loop X x real time; reference plant Y x; ratio R
+
+with Y the mean of the two reference runs; R does not depend on the machine's speed. With
+--profile the closed loop runs under cProfile and the time per module is printed.
 """
 
 import argparse

@@ -6,7 +6,7 @@
     MPC P_0 --> ZMP controller (foot admittance de_L, de_R) and desired-CoM integrator (c_des)
     swing-foot poses + de_L/de_R --> foot targets
     c_des, foot targets, upright pelvis --> whole-body IK --q_des, v_des-->
-    station (joint PD + gravity compensation at 2 kHz in the plant, pelvis push, fall check)
+    station (joint PD + gravity compensation at the plant step, pelvis push, fall check)
 
 Named subsystems: station, state_estimator, pattern_generator, cp_mpc, stepping, dsp_scaler,
 swing_foot, zmp_controller, com_trajectory, whole_body_ik, velocity_feedforward; every

@@ -30,6 +30,8 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pydrake.multibody.plant import MultibodyPlantConfig
+
 import models
 from diagrams.methods import Method, Proposed
 from diagrams.scenario import Scenario, _unwrap_optional, load_typed_yaml
@@ -65,6 +67,12 @@ def _default_mpc() -> CpMpcParams:
     return CpMpcParams(w_step=0.01)
 
 
+def walking_plant_config() -> MultibodyPlantConfig:
+    """Drake's MultibodyPlantConfig of the walking runs: SAP at 1 ms (the joint PD and the
+    control chain at 1 kHz); every other field at Drake's default."""
+    return MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap")
+
+
 def _default_zmp() -> ZmpControllerParams:
     # Ankle offsets clamped to 0.05 rad (published simulation clamp 0.15 rad): when a push
     # drives the CoP to the heel the admittance keeps integrating and, with 0.15 rad, tilts the
@@ -77,6 +85,10 @@ class WalkingScenario(Scenario):
     """Everything a whole-body walking run needs (see the module docstring)."""
 
     name: str = "walk_in_place"
+    # Drake's plant settings, as the station's but at a 1 ms step: the plant step is the
+    # control period unless control_period says otherwise (the paper's 2 kHz: time_step
+    # 0.0005; the comparison in docs/decisions.md#rates)
+    plant_config: MultibodyPlantConfig = field(default_factory=walking_plant_config)
     # the compared method: balance block, stepping and DSP-scaler settings (YAML: a tag,
     # e.g. !NoStepping {}; see diagrams/methods.py)
     method: Method = field(default_factory=Proposed)

@@ -24,7 +24,7 @@ matrix exponential of [[A, B], [0, 0]] h (computed once). For k = 0 and a consta
 the closed form xi(t) = P_0 + (xi_0 - P_0) e^{omega t},
 c(t) = P_0 + (c_0 - P_0) e^{-omega t} + (xi_0 - P_0) sinh(omega t).
 
-This integrator is the one justified state of the 2 kHz chain (it integrates). It is
+This integrator is the one justified state of the per-tick chain (it integrates). It is
 initialised from the measured CP and CoM (initialisation event), so a run starts without a jump.
 
 Ports of `ComTrajectory`:

@@ -7,7 +7,7 @@ time). Two facts decide where that feed-forward may be used:
 - without it (v_des = 0, the published tau = Kp (q_ref - q) - Kd qdot + g) a moving joint
   lags its reference by Kd / Kp ~ 90 / 2100 = 43 ms: the swing ankle then tilts the swinging
   foot by ~0.06 rad and the foot lands on its heel, off its plan;
-- on an ankle of a foot ON THE GROUND the reference carries the ZMP controller's 2 kHz
+- on an ankle of a foot ON THE GROUND the reference carries the ZMP controller's per-tick
   admittance offsets (systems/zmp_controller.py), and their finite difference through Kd
   closes a loop of gain K_ankle * Kd ~ 0.1 * 90 = 9 per sample: a period-2 oscillation.
 

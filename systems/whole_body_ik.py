@@ -95,7 +95,7 @@ class IkTargets:
         if shapes == ((3,), (6,), (6,)) and np.shape(self.pelvis_rpy) == (3,):
             stacked = np.concatenate([self.com, self.left_foot, self.right_foot, self.pelvis_rpy])
             if np.isfinite(stacked).all():
-                return  # fast path (2 kHz); otherwise find and name the bad field below
+                return  # fast path (every tick); otherwise find and name the bad field below
         for name, value, n in (
             ("com_target", self.com, 3),
             ("left_foot_target", self.left_foot, 6),
@@ -110,7 +110,7 @@ class IkTargets:
 def rotation_error(R_des: np.ndarray, R: np.ndarray) -> np.ndarray:
     """World-frame rotation vector log(R_des R^T): the angular error the Jacobian rows see.
 
-    Scalar arithmetic on purpose: this runs 3 times per Newton step at 2 kHz.
+    Scalar arithmetic on purpose: this runs 3 times per Newton step, every tick.
     """
     Re = R_des @ R.T
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = Re.tolist()
@@ -409,7 +409,7 @@ class WholeBodyIkSystem(LeafSystem):
     Newton iterations of this solve, max position error [m], max orientation error [rad]).
 
     Memory (one discrete state vector, written by a periodic unrestricted update every
-    `update_period`, the plant step, in the same phase as the discrete plant's own step): the
+    `update_period`, the control period, in the same phase as the discrete plant's own step): the
     Newton warm start (full q of the latest stored solve) and the velocity history (times and
     joint angles of the last two stored solves). Cloning or restoring a Context branches the
     IK with it. The default warm start is `initial_positions` (the plant's initial q, e.g. from
@@ -420,9 +420,11 @@ class WholeBodyIkSystem(LeafSystem):
     the stored solve (of the previous tick) is only the Newton starting point. It changes how
     many iterations are needed, not which configuration is returned (to the tolerance). The
     update at t stores what the output computed for the plant's step at t: both read one
-    cache entry (inputs, time and memory) at the same context, so each tick solves once. The
-    desired velocity is (q(t) - q(t_p)) / (t - t_p) with t_p the latest stored solve before
-    t; 0 on the first solve, when time went back (a new simulation from an old context) or
+    cache entry (inputs and memory) at the same context, so each tick solves once. Time is not
+    a prerequisite: when the plant steps faster than `update_period` the output holds between
+    updates (zero-order hold), and t below is the latest update time. The desired velocity is
+    (q(t) - q(t_p)) / (t - t_p) with t_p the latest stored solve before t; 0 on the first
+    solve, when time went back (a new simulation from an old context) or
     when t - t_p exceeds `max_finite_difference_dt`.
     """
 

@@ -34,8 +34,8 @@ Sign conventions (world-aligned axes, metres, N, N m):
   desired share of the weight is lifted.
 
 State (the one justified state): discrete, [alpha_f, dz, roll_L, pitch_L, roll_R, pitch_R],
-updated by a periodic event every `control_period` (0.5 ms: the admittance integrators and the
-alpha filter truly run at the 2 kHz control rate, and the measured wrench of the discrete plant
+updated by a periodic event every `control_period` (the admittance integrators and the
+alpha filter truly run at the control rate, and the measured wrench of the discrete plant
 is piecewise constant over that period). Each leaky integrator is discretised exactly for an
 input held over the period, x+ = e^{-leak dt} x + (1 - e^{-leak dt}) / leak * u, then clamped,
 so its fixed point is exactly u / leak and it is stable for any leak dt.

@@ -246,3 +246,38 @@ def test_examples_refuse_an_unknown_field_in_one_line(script, extra, tmp_path):
     last = run.stderr.strip().splitlines()[-1]
     assert "scenario.gait.n_stepz: unknown field" in last
     assert "Traceback" not in run.stderr
+
+
+@pytest.mark.parametrize(
+    ("overrides", "says"),
+    [
+        (
+            "{plant_config: {time_step: 0.001}, control_period: 0.0015}",
+            r"control_period = 0\.0015 s: must be a whole number of plant_config\.time_step",
+        ),
+        ("{control_period: 0.02}", r"control_period = 0\.02 s: must lie in \(0, 0\.01\]"),
+        (
+            "{plant_config: {time_step: 0.0005}, control_period: 0.0015}",
+            r"pattern\.update_period = 0\.002 s: must be a whole number of the control period",
+        ),
+        (
+            "{plant_config: {time_step: 0.0005}, log_period: 0.00525}",
+            r"log_period = 0\.00525 s: must be a whole number of the control period",
+        ),
+    ],
+)
+def test_rates_must_be_whole_multiples_of_the_plant_step(overrides, says):
+    """The control period is a whole number of plant steps, and every slower period (pattern,
+    stepping, scaler, MPC, log) a whole number of control periods."""
+    from diagrams.walking_scenario import load_walking_scenario
+
+    with pytest.raises(ValueError, match=says):
+        load_walking_scenario(EXAMPLES / "scenarios" / "walk_in_place.yaml", overrides=overrides)
+
+
+def test_control_period_defaults_to_the_plant_step():
+    s = WalkingScenario()
+    assert s.tick() == s.plant_config.time_step
+    s.control_period = 2 * s.plant_config.time_step
+    s.validate()
+    assert s.tick() == 2 * s.plant_config.time_step

@@ -199,9 +199,19 @@ def test_one_lipm_height_everywhere_and_derived_values_left_out_of_the_scenario(
     zc = sim.com_height
     assert s.lipm_height is None and zc == pytest.approx(models.TOCABI.walking_ready_com_height())
     assert 0.85 < zc < 0.93
-    dt = s.plant_config.time_step  # every 2 kHz block runs at the plant step
+    dt = s.plant_config.time_step  # every per-tick block runs at the plant step by default
+    assert s.control_period is None and s.tick() == dt
     assert sim.systems["swing_foot"]._core.control_period == dt
     assert sim.systems["com_trajectory"].core.control_period == dt
+    assert sim.systems["zmp_controller"]._core.control_period == dt
+    s2 = copy.deepcopy(s)
+    s2.control_period = 2 * dt  # a slower chain: every per-tick block follows it
+    s2.log_period = 10 * dt  # (a whole number of control periods)
+    sim2 = build_walking_simulation(scenario=s2)
+    assert sim2.systems["swing_foot"]._core.control_period == 2 * dt
+    assert sim2.systems["zmp_controller"]._core.control_period == 2 * dt
+    assert sim2.systems["com_trajectory"].core.control_period == 2 * dt
+    assert sim2.systems["whole_body_ik"]._period == 2 * dt
     omega = np.sqrt(9.81 / zc)
     for name in ("pattern_generator", "state_estimator", "com_trajectory"):
         system = sim.systems[name]
@@ -244,6 +254,7 @@ def test_stance_ankle_feedforward_oscillates_standing(mode, oscillates):
     s = base_scenario(False, steps=1)
     s.run_to_walk_end = False
     s.duration = 0.25
+    s.plant_config.time_step = 0.0005  # the paper's 2 kHz, where the oscillation was found
     s.log_period = 0.0005
     s.velocity_feedforward = mode
     outcome, log, _ = simulate_walking(build_walking_simulation(scenario=s))

@@ -184,11 +184,13 @@ def test_unreachable_com_height_degrades_gracefully(fk, standing):
         assert np.abs(X.translation() - target[:3]).max() < POS_TOL  # ... the feet do not
 
 
-def _ik_diagram(targets: IkTargets, *, initial_positions=None):
+def _ik_diagram(targets: IkTargets, *, initial_positions=None, update_period=DT):
     builder = DiagramBuilder()
     ik_sys = builder.AddSystem(
         WholeBodyIkSystem(
-            ik=make_whole_body_ik(TOCABI), update_period=DT, initial_positions=initial_positions
+            ik=make_whole_body_ik(TOCABI),
+            update_period=update_period,
+            initial_positions=initial_positions,
         )
     )
     sources = {}
@@ -276,6 +278,34 @@ def test_system_memory_is_in_the_context_so_a_clone_branches_the_ik():
     back.SetTime(0.0)  # time went back: no finite difference on this solve
     ik_ctx = ik_sys.GetMyContextFromRoot(back)
     np.testing.assert_array_equal(ik_sys.GetOutputPort("desired_state").Eval(ik_ctx)[n:], 0.0)
+
+
+def test_output_holds_between_updates_when_the_plant_steps_faster():
+    """With a control period of two plant steps, the desired state read half-way between two
+    updates is the one of the last update (a zero-order hold), also when it is recomputed
+    there; the finite-difference velocity uses the update times."""
+    t0 = standing_targets(com_height=COM_HEIGHT)
+    _, q_start, _ = ik_for_standing(com_height=COM_HEIGHT, ik=make_whole_body_ik(TOCABI))
+    period = 2 * DT
+    diagram, ik_sys, sources = _ik_diagram(t0, initial_positions=q_start, update_period=period)
+    n = len(models.ACTUATED_JOINT_NAMES)
+    context = diagram.CreateDefaultContext()
+    simulator = Simulator(diagram, context)
+    outputs = []
+    for k in range(6):
+        simulator.AdvanceTo(k * period)
+        _set_source(sources, "com_target", context, t0.com + [0.0, 0.002 * k, 0.0])
+        ik_ctx = ik_sys.GetMyContextFromRoot(context)
+        at_update = ik_sys.GetOutputPort("desired_state").Eval(ik_ctx).copy()
+        simulator.AdvanceTo(k * period + DT)  # a plant step between two updates
+        held = ik_sys.GetOutputPort("desired_state").Eval(ik_ctx).copy()
+        np.testing.assert_array_equal(held, at_update)
+        context.SetAllCacheEntriesOutOfDate()  # recomputed off the update time: the same
+        np.testing.assert_array_equal(ik_sys.GetOutputPort("desired_state").Eval(ik_ctx), held)
+        outputs.append(at_update)
+    a = np.array(outputs)
+    assert np.abs(a[-1, n:]).max() > 0.01  # the legs move
+    np.testing.assert_allclose(a[-1, n:], (a[-1, :n] - a[-2, :n]) / period, atol=1e-9)
 
 
 def test_an_extra_evaluation_inside_a_tick_changes_nothing():

@@ -4,7 +4,8 @@
 name: walk_in_place
 method: !ProposedDsp {}          # proposed method (eq. (7), 500:1:1000) with the DSP scaler (eq. (8))
 plant_config:                  # Drake MultibodyPlantConfig
-  time_step: 0.0005            # [s] plant step: joint PD and the control chain at 2 kHz
+  time_step: 0.001             # [s] plant step = control period: joint PD and chain at 1 kHz
+                               # (the paper's 2 kHz: 0.0005; docs/decisions.md#rates)
   discrete_contact_approximation: sap
 simulator_config:              # Drake SimulatorConfig
   target_realtime_rate: 0.0           # 0 = as fast as possible

@@ -11,7 +11,8 @@ cp_feedback:
   gain_x: 2.0                  # [-] K_x (published 1.4)
   gain_y: 2.0                  # [-] K_y (published 1.3)
 plant_config:                  # Drake MultibodyPlantConfig
-  time_step: 0.0005            # [s] plant step: joint PD and the control chain at 2 kHz
+  time_step: 0.001             # [s] plant step = control period: joint PD and chain at 1 kHz
+                               # (the paper's 2 kHz: 0.0005; docs/decisions.md#rates)
   discrete_contact_approximation: sap
 simulator_config:              # Drake SimulatorConfig
   target_realtime_rate: 0.0           # 0 = as fast as possible
