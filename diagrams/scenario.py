@@ -13,6 +13,7 @@ Derived scenarios (``WalkingScenario``) add sub-configs as further fields with d
 unknown-field check and ``validate()`` pick them up without changes here.
 """
 
+import copyreg
 import dataclasses
 import types
 import typing
@@ -23,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.geometry import Rgba
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.visualization import VisualizationConfig
@@ -46,6 +48,24 @@ def default_plant_config() -> MultibodyPlantConfig:
     """Drake's MultibodyPlantConfig with the project's 0.5 ms SAP step (the 2 kHz joint PD);
     every other field at Drake's default."""
     return MultibodyPlantConfig(time_step=5e-4, discrete_contact_approximation="sap")
+
+
+def _rebuild_config(cls, fields: dict):
+    config = cls()
+    for name, value in fields.items():
+        setattr(config, name, value)
+    return config
+
+
+def _reduce_config(config):
+    """Pickle support of Drake's config structs (a scenario goes to sweep worker processes)."""
+    fields = {f.name: getattr(config, f.name) for f in type(config).__fields__}
+    return _rebuild_config, (type(config), fields)
+
+
+for _config_type in (MultibodyPlantConfig, SimulatorConfig, VisualizationConfig):
+    copyreg.pickle(_config_type, _reduce_config)
+copyreg.pickle(Rgba, lambda c: (Rgba, (c.r(), c.g(), c.b(), c.a())))
 
 
 def default_visualization() -> VisualizationConfig:

@@ -279,5 +279,6 @@ def test_control_period_defaults_to_the_plant_step():
     s = WalkingScenario()
     assert s.tick() == s.plant_config.time_step
     s.control_period = 2 * s.plant_config.time_step
+    s.log_period = 10 * s.plant_config.time_step  # a whole number of control periods
     s.validate()
     assert s.tick() == 2 * s.plant_config.time_step

@@ -70,3 +70,22 @@ def test_bad_input_refused_naming_the_field(text, message):
 def test_missing_file_refused():
     with pytest.raises(ValueError, match="does not exist"):
         load_scenario("no_such_file.yaml")
+
+
+def test_scenarios_pickle_for_sweep_workers():
+    """A scenario (Drake's config structs inside) survives the trip to a worker process."""
+    import pickle
+
+    from diagrams.walking_scenario import load_walking_scenario
+    from sweeps.wholebody import WholeBodyBackend
+
+    s = load_walking_scenario(
+        "examples/scenarios/push_recovery.yaml",
+        overrides="{plant_config: {time_step: 0.0005}, visualization: {publish_period: 0.05}}",
+    )
+    back = pickle.loads(pickle.dumps(s))
+    assert back == s and back is not s
+    assert back.plant_config.time_step == 0.0005 and back.visualization.publish_period == 0.05
+    backend = pickle.loads(pickle.dumps(WholeBodyBackend(scenario=s)))
+    assert backend.scenario.plant_config.time_step == 0.0005
+    assert backend.cache_key() == WholeBodyBackend(scenario=s).cache_key()
