@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from diagrams.methods import METHODS as METHOD_CLASSES
 from diagrams.methods import apply_method
 from sweeps.disturbance_polygon import SweepCase
+from sweeps.early_stop import LIPM_EARLY_STOP, EarlyStopParams, RecoveryWatch
 from sweeps.runner import SimulatorBackend, TrialResult
 from systems.gait_phase import GaitPhase
 from systems.push import Push
@@ -99,7 +100,10 @@ class LipmBackend(ScenarioBackend):
         "min_dsp_time",
         "max_dsp_scale",
         "max_step_shift",
+        "early_stop_time",
     )
+    early_stop_criterion = LIPM_EARLY_STOP
+    early_stop_validated = True  # docs/decisions.md, "Early stop": the LIPM validation
 
     def __init__(self, *, scenario=None, scenario_path: str | None = None, push_duration=0.2):
         super().__init__()
@@ -120,9 +124,11 @@ class LipmBackend(ScenarioBackend):
 
         return make_lipm_walking_diagram(scenario=scenario)
 
-    def _simulator(self, diagram, scenario, summary: dict | None, context=None):
+    def _simulator(self, diagram, scenario, summary: dict | None, context=None, watch=None):
         """(simulator, fell flag dict) of ``diagram`` (on ``context`` if given, else a new
-        default context) with the LIPM fall monitor installed."""
+        default context) with the LIPM fall monitor installed; with ``watch`` (a
+        :class:`~sweeps.early_stop.RecoveryWatch`) the monitor also feeds it and, if it stops,
+        ends the run when it decides the trial has recovered (flag ``recovered``)."""
         from pydrake.systems.analysis import Simulator
         from pydrake.systems.framework import EventStatus
 
@@ -133,28 +139,42 @@ class LipmBackend(ScenarioBackend):
         lipm = diagram.GetSubsystemByName("lipm")
         dsp = diagram.GetSubsystemByName("dsp_scaler")
         step = diagram.GetSubsystemByName("stepping")
-        fall = {"t": None}
+        fall = {"t": None, "recovered": False}
 
         def monitor(root):
             g = gen.GetMyContextFromRoot(root)
             cp = lipm.GetOutputPort("capture_point").Eval(lipm.GetMyContextFromRoot(root))
             poly = gen.GetOutputPort("support_polygon").Eval(g)
-            if summary is not None:
+            t = root.get_time()
+            watching = watch is not None and watch.due(t)
+            if summary is not None or watching:
                 err = cp - gen.GetOutputPort("cp_reference").Eval(g)
                 d = dsp.GetMyContextFromRoot(root)
                 phase = GaitPhase.from_vector(gen.GetOutputPort("gait_phase").Eval(g))
                 upd = step.GetOutputPort("step_update").Eval(step.GetMyContextFromRoot(root))
                 fref = phase.reference_landing
                 shift = math.hypot(upd[0] - fref[0], upd[1] - fref[1]) if phase.is_ssp else 0
-                summary["max_cp_error"] = max(summary["max_cp_error"], math.hypot(*err))
                 t_dsp = float(dsp.GetOutputPort("dsp_time").Eval(d)[0])
-                summary["min_dsp_time"] = min(summary["min_dsp_time"], t_dsp)
-                s = float(dsp.GetOutputPort("dsp_scale").Eval(d)[0])
-                summary["max_dsp_scale"] = max(summary["max_dsp_scale"], s)
-                summary["max_step_shift"] = max(summary["max_step_shift"], shift)
+                if summary is not None:
+                    summary["max_cp_error"] = max(summary["max_cp_error"], math.hypot(*err))
+                    summary["min_dsp_time"] = min(summary["min_dsp_time"], t_dsp)
+                    s = float(dsp.GetOutputPort("dsp_scale").Eval(d)[0])
+                    summary["max_dsp_scale"] = max(summary["max_dsp_scale"], s)
+                    summary["max_step_shift"] = max(summary["max_step_shift"], shift)
             if cp_distance_outside(cp, poly) > scenario.fall_cp_distance:
-                fall["t"] = root.get_time()
+                fall["t"] = t
                 return EventStatus.ReachedTermination(diagram, "LIPM fell: CP outside reach")
+            if watching:
+                good = watch.good(
+                    cp_error=math.hypot(*err),
+                    step_shift=shift,
+                    is_ssp=phase.is_ssp,
+                    ssp_time=phase.ssp_time,
+                    dsp_time=t_dsp,
+                )
+                if watch.update(t, good) and watch.stop:
+                    fall["recovered"] = True
+                    return EventStatus.ReachedTermination(diagram, "recovered (early stop)")
             return EventStatus.Succeeded()
 
         sim.set_monitor(monitor)
@@ -204,9 +224,22 @@ class LipmBackend(ScenarioBackend):
             "min_dsp_time": math.inf,
             "max_dsp_scale": 0.0,
             "max_step_shift": 0.0,
+            "early_stop_time": math.nan,
         }
 
-    def run_trial_from(self, snapshot: LipmSnapshot, direction_deg, impulse) -> TrialResult:
+    def run_trial_from(
+        self,
+        snapshot: LipmSnapshot,
+        direction_deg,
+        impulse,
+        *,
+        early_stop: EarlyStopParams | None = None,
+        observe: bool = False,
+    ) -> TrialResult:
+        """One trial branched from ``snapshot``. With ``early_stop`` the run ends (survived)
+        when the robot has recovered (:mod:`sweeps.early_stop`); with ``observe`` as well, it
+        goes on to the end and the summary says when it would have stopped
+        (``early_stop_time``, ``early_stop_wall``, ``early_stop_survived``)."""
         from pydrake.systems.analysis import InitializeParams
 
         summary = self._new_summary(snapshot.push_start)
@@ -219,17 +252,34 @@ class LipmBackend(ScenarioBackend):
         ctx = snapshot.context.Clone()  # the branch: the snapshot with this trial's push
         push = diagram.GetSubsystemByName("push")
         push.set_pushes(push.GetMyMutableContextFromRoot(ctx), scenario.resolved_pushes())
-        sim, fall = self._simulator(diagram, scenario, summary, context=ctx)
+        watch = None
+        if early_stop is not None:
+            push = scenario.resolved_pushes()[0]
+            watch = RecoveryWatch(
+                early_stop,
+                t_ssp=scenario.gait.t_ssp,
+                t_dsp=scenario.gait.t_dsp,
+                push_end=push.start_time + push.duration,
+                stop=not observe,
+            )
+        sim, fall = self._simulator(diagram, scenario, summary, context=ctx, watch=watch)
         sim.Initialize(InitializeParams(suppress_initialization_events=True))
         sim.AdvanceTo(scenario.end_time())
-        return self._finish(scenario, diagram, ctx, fall, summary)
+        return self._finish(scenario, diagram, ctx, fall, summary, watch)
 
-    def _finish(self, scenario, diagram, ctx, fall, summary) -> TrialResult:
+    def _finish(self, scenario, diagram, ctx, fall, summary, watch=None) -> TrialResult:
         from diagrams.lipm_walking import ends_inside
 
+        if fall["recovered"]:  # stopped early: decided survived
+            summary.update(watch.summary())
+            return TrialResult(survived=True, summary=summary)
         survived = fall["t"] is None and ends_inside(scenario, diagram, ctx)
         if fall["t"] is not None:
             summary["fall_time"] = fall["t"]
+        if watch is not None:  # observe mode: the run went on to its end
+            summary.update(watch.summary())
+            summary["early_stop_survived"] = survived or watch.recovered
+            summary["end_time"] = ctx.get_time()
         return TrialResult(survived=survived, summary=summary)
 
     def run_full_trial(self, method: str, case: SweepCase, direction_deg, impulse) -> TrialResult:
@@ -296,7 +346,7 @@ class SyntheticBackend(SimulatorBackend):
         self.prepared += 1
         return (method, case)
 
-    def run_trial_from(self, snapshot, direction_deg, impulse) -> TrialResult:
+    def run_trial_from(self, snapshot, direction_deg, impulse, *, early_stop=None) -> TrialResult:
         import time
 
         if self.fail_after is not None and self.trials >= self.fail_after:

@@ -1,7 +1,8 @@
 """The CSV cache of a sweep: one row per trial, replayed on a restart.
 
 Each row carries a ``fingerprint``: a hash of the backend's configuration
-(``result_fingerprint()``: its scenario) and of the project's code (every ``.py`` of systems/,
+(``result_fingerprint()``: its scenario), of the early-stop criterion when trials may end
+early, and of the project's code (every ``.py`` of systems/,
 diagrams/, sweeps/, models/ and the robot model files, :func:`code_version`). Only rows with
 the current fingerprint are replayed (:func:`read_results`), so after a change of code or
 scenario the trials are run again; the stale rows stay in the file. :class:`CsvSink` appends
@@ -53,10 +54,13 @@ def code_version() -> str:
     return h.hexdigest()
 
 
-def sweep_fingerprint(backend) -> str:
+def sweep_fingerprint(backend, *, early_stop=None) -> str:
     """The CSV rows' fingerprint of a ``SimulatorBackend``: configuration and code (16 hex
-    digits)."""
+    digits); with ``early_stop`` (EarlyStopParams, trials that may end early) its criterion
+    too, so rows with and without early stop are never mixed."""
     text = backend.result_fingerprint() + "|" + code_version()
+    if early_stop is not None:
+        text += "|" + early_stop.fingerprint()
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 

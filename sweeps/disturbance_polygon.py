@@ -11,11 +11,15 @@ This module holds what does not depend on how trials are run:
   nominal DSP time for Fig. 4(b)).
 - :class:`BisectionSearch`: a replayable state machine that finds the largest survived
   impulse at one direction by bisection to a tolerance (1 N s in the paper), starting from a
-  low, survivable impulse and an upper bound; the edge cases (not even the lowest survived,
+  low, survivable impulse and an upper bound, or from a verified narrower bracket; the edge
+  cases (not even the lowest survived,
   the highest survived) end the search with an explicit status.
 - :func:`bisect_threshold`: the same, driven by a survival function (for direct use).
 - :func:`polygon_vertices`, :func:`polygon_area`: vertices and shoelace area.
-- :class:`SweepSpec` (methods x cases x directions, bracket, tolerance) and
+- :func:`direction_waves`, :func:`neighbour_bracket`: the order of the searches of one
+  (method, case) and the start bracket of a search from its neighbours' vertices.
+- :class:`SweepSpec` (methods x cases x directions, bracket, tolerance, neighbour brackets,
+  early stop) and
   :class:`SweepOutcome` (the searches of a sweep: polygons, areas, CSV of vertices, plot).
 
 The plot is :func:`sweeps.plots.plot_disturbance_polygons`. Execution (process pool, Dask,
@@ -108,14 +112,23 @@ class BisectionSearch:
     """Largest survived impulse at one direction, found by bisection (a state machine).
 
     Call :meth:`next_query` for the impulse to try (None when done) and :meth:`record` with
-    its outcome. The sequence of queries depends only on the outcomes, so a search can be
-    replayed from stored results (resume) and several searches can run side by side.
+    its outcome. The sequence of queries depends only on the outcomes (and the start bracket),
+    so a search can be replayed from stored results (resume) and several searches can run side
+    by side.
 
     Order: ``low`` first (must survive; if not, status ``below_lowest`` and the result is 0),
     then ``high`` (if it survives, status ``at_upper_bound`` and the result is ``high``, a
     lower bound on the true threshold), then midpoints until hi - lo <= ``tolerance``; the
     result is lo, the largest impulse that survived (the threshold lies in [lo, hi)).
     Survival is assumed monotone in the impulse.
+
+    With a start bracket (:meth:`set_start`, before the first trial: ``low <= a < b <=
+    high``, e.g. from the neighbouring directions' vertices) the search tries ``a`` instead of
+    ``low`` and ``b`` instead of ``high``, and checks both ends: if ``a`` falls it widens
+    downwards (a - w, then steps doubling, w = b - a, down to ``low``: ``below_lowest`` if
+    that falls), if ``b`` survives it widens upwards the same way up to ``high``
+    (``at_upper_bound`` if that survives). It then bisects as above, so for a monotone
+    survival its result is within ``tolerance`` of the plain search's.
     """
 
     def __init__(self, *, low: float, high: float, tolerance: float = 1.0):
@@ -128,20 +141,38 @@ class BisectionSearch:
         self.low = float(low)
         self.high = float(high)
         self.tolerance = float(tolerance)
+        self.start: tuple[float, float] = (self.low, self.high)  # first two ends tried [N s]
         self._lo: float | None = None  # largest survived so far
         self._hi: float | None = None  # smallest failed so far
         self.status: str | None = None
         self.history: list[tuple[float, bool]] = []
 
+    def set_start(self, a: float, b: float) -> None:
+        """Start from the bracket [a, b] [N s] instead of [low, high] (before any trial)."""
+        if self.history:
+            raise RuntimeError("bisection: the start bracket is set before the first trial")
+        require_finite("bisection.start", (a, b))
+        if not (self.low <= a < b <= self.high):
+            raise ValueError(
+                f"bisection.start = ({a:g}, {b:g}) N s: must satisfy low = {self.low:g} <= a "
+                f"< b <= high = {self.high:g}"
+            )
+        self.start = (float(a), float(b))
+
     @staticmethod
     def max_trials_for(low: float, high: float, tolerance: float) -> int:
-        """Upper bound on the number of trials of one search."""
+        """Upper bound on the number of trials of one search from [low, high]."""
         span = (high - low) / tolerance
         return 2 + (math.ceil(math.log2(span)) if span > 1.0 else 0)
 
     @property
     def max_trials(self) -> int:
-        return self.max_trials_for(self.low, self.high, self.tolerance)
+        """Upper bound on the number of trials of this search (its start bracket included)."""
+        a, b = self.start
+        if (a, b) == (self.low, self.high):
+            return self.max_trials_for(self.low, self.high, self.tolerance)
+        widen = math.ceil(math.log2(max(a - self.low, self.high - b) / (b - a) + 1.0)) + 1
+        return widen + self.max_trials_for(self.low, self.high, self.tolerance)
 
     @property
     def done(self) -> bool:
@@ -163,10 +194,15 @@ class BisectionSearch:
         """Impulse [N s] to try next, or None when the search is finished."""
         if self.done:
             return None
-        if self._lo is None:
-            return self.low
-        if self._hi is None:
-            return self.high
+        a, b = self.start
+        width = b - a
+        n = len(self.history)
+        if self._lo is None and self._hi is None:
+            return a
+        if self._lo is None:  # every trial so far fell: widen down from the last one
+            return max(self.low, self._hi - width * 2.0 ** (n - 1))
+        if self._hi is None:  # every trial so far survived: b, then widen up
+            return b if n == 1 else min(self.high, self._lo + width * 2.0 ** (n - 2))
         return 0.5 * (self._lo + self._hi)
 
     def record(self, impulse: float, survived: bool) -> None:
@@ -174,26 +210,59 @@ class BisectionSearch:
         expected = self.next_query()
         if expected is None or impulse_key(impulse) != impulse_key(expected):
             raise ValueError(f"bisection: got a result for {impulse!r}, expected {expected!r}")
-        self.history.append((float(expected), bool(survived)))
-        if self._lo is None:  # the low end
-            if not survived:
-                self.status = STATUS_BELOW_LOWEST
-                self._hi = float(expected)
-                return
-            self._lo = float(expected)
-            return
-        if self._hi is None:  # the high end
-            if survived:
+        q = float(expected)
+        self.history.append((q, bool(survived)))
+        if survived:
+            self._lo = q
+            if self._hi is None and q >= self.high:
                 self.status = STATUS_AT_UPPER_BOUND
-                self._lo = float(expected)
                 return
-            self._hi = float(expected)
-        elif survived:
-            self._lo = float(expected)
         else:
-            self._hi = float(expected)
-        if self._hi - self._lo <= self.tolerance:
+            self._hi = q
+            if self._lo is None and q <= self.low:
+                self.status = STATUS_BELOW_LOWEST
+                return
+        if self._lo is not None and self._hi is not None and self._hi - self._lo <= self.tolerance:
             self.status = STATUS_BRACKETED
+
+
+def direction_waves(directions_deg: Sequence[float]) -> dict[float, int]:
+    """{direction: wave} for neighbour brackets: sorted by angle, every other direction is in
+    wave 0 (plain bisection), the others in wave 1 (bracket from the two wave-0 neighbours,
+    which are done first). Fewer than 3 directions: all in wave 0."""
+    dirs = sorted((float(d) for d in directions_deg), key=lambda d: d % 360.0)
+    if len(dirs) < 3:
+        return dict.fromkeys(dirs, 0)
+    return {d: i % 2 for i, d in enumerate(dirs)}
+
+
+def neighbour_bracket(
+    direction_deg: float,
+    found: dict[float, float],
+    *,
+    low: float,
+    high: float,
+    tolerance: float,
+    margin: float,
+) -> tuple[float, float] | None:
+    """Start bracket [N s] of the search at ``direction_deg`` from the vertices ``found``
+    ({direction: largest survived impulse}) of the nearest directions on either side:
+    [min - m, max + m] with m = max(tolerance, margin * max), clipped to [low, high].
+    None if nothing is found or the bracket is empty after clipping."""
+    if not found:
+        return None
+    here = float(direction_deg) % 360.0
+
+    def ccw(d):  # angle from here to d, counter-clockwise, in (0, 360]
+        return (d % 360.0 - here) % 360.0 or 360.0
+
+    after = min(found, key=ccw)
+    before = max(found, key=ccw)
+    radii = (found[after], found[before])
+    m = max(tolerance, margin * max(radii))
+    a = min(max(min(radii) - m, low), high)
+    b = min(max(max(radii) + m, low), high)
+    return (a, b) if b > a else None
 
 
 def bisect_threshold(
@@ -238,6 +307,15 @@ class SweepSpec:
     impulse_low: float = 5.0  # [N s] low end, expected to be survived
     impulse_high: float = 150.0  # [N s] upper bound of the bracket
     tolerance: float = 1.0  # [N s] bisection ends when hi - lo <= this (paper: 1 N s)
+    # every other direction starts from a bracket around its two neighbours' vertices
+    # (direction_waves, neighbour_bracket); False: every search from [impulse_low, high]
+    neighbour_brackets: bool = True
+    # margin of that bracket on each side, as a fraction of the larger neighbour vertex (at
+    # least one tolerance) [-]
+    bracket_margin: float = 0.1
+    # end trials early once the robot has recovered (sweeps.early_stop): True, False, or None
+    # for the backend's default (on only where the criterion was validated)
+    early_stop: bool | None = None
 
     def validate(self, prefix: str = "sweep") -> None:
         if not self.methods or not self.cases or not self.directions_deg:
@@ -250,6 +328,14 @@ class SweepSpec:
         if len({c.name for c in self.cases}) != len(self.cases):
             raise ValueError(f"{prefix}.cases: names must be unique")
         BisectionSearch(low=self.impulse_low, high=self.impulse_high, tolerance=self.tolerance)
+        if not isinstance(self.neighbour_brackets, bool):
+            raise ValueError(f"{prefix}.neighbour_brackets = {self.neighbour_brackets!r}: a bool")
+        require_in_range(f"{prefix}.bracket_margin", self.bracket_margin, 0.0, 10.0)
+        if self.early_stop is not None and not isinstance(self.early_stop, bool):
+            raise ValueError(
+                f"{prefix}.early_stop = {self.early_stop!r}: True, False or None (the backend's "
+                "default)"
+            )
 
     def search_keys(self):
         return [

@@ -41,7 +41,14 @@ from sweeps.csv_cache import (
     row_key,
     sweep_fingerprint,
 )
-from sweeps.disturbance_polygon import BisectionSearch, SweepCase, SweepOutcome, SweepSpec
+from sweeps.disturbance_polygon import (
+    BisectionSearch,
+    SweepCase,
+    SweepOutcome,
+    SweepSpec,
+    direction_waves,
+    neighbour_bracket,
+)
 from systems.validation import require_choice
 
 EXECUTORS = ("process", "dask", "serial")
@@ -62,6 +69,10 @@ class SimulatorBackend(ABC):
     name: str = "backend"  # written to the CSV's ``backend`` column
     summary_fields: tuple[str, ...] = ()  # summary keys written as CSV columns
     push_duration: float = 0.2  # [s] push length; force = impulse / push_duration
+    # the backend's recovered-trial criterion (sweeps.early_stop; None: no early stop) and
+    # whether it was validated against full-length trials (then it is on by default)
+    early_stop_criterion = None
+    early_stop_validated: bool = False
 
     def __init__(self):
         self._snapshots: dict = {}
@@ -85,8 +96,23 @@ class SimulatorBackend(ABC):
         """Simulate the walk of (method, case) up to the push; return a snapshot."""
 
     @abstractmethod
-    def run_trial_from(self, snapshot, direction_deg: float, impulse: float) -> TrialResult:
-        """One trial branched from ``snapshot``: push of ``impulse`` [N s] at the direction."""
+    def run_trial_from(
+        self, snapshot, direction_deg: float, impulse: float, *, early_stop=None
+    ) -> TrialResult:
+        """One trial branched from ``snapshot``: push of ``impulse`` [N s] at the direction;
+        with ``early_stop`` (an :class:`~sweeps.early_stop.EarlyStopParams`) it may end early,
+        survived, once the robot has recovered."""
+
+    def early_stop_params(self, setting: bool | None):
+        """The criterion a sweep uses: ``setting`` True (on), False (off) or None (on if
+        validated for this backend). ValueError if on is asked of a backend without one."""
+        if setting is None:
+            return self.early_stop_criterion if self.early_stop_validated else None
+        if not setting:
+            return None
+        if self.early_stop_criterion is None:
+            raise ValueError(f"sweep.early_stop = True: the {self.name} backend has no criterion")
+        return self.early_stop_criterion
 
     def run_full_trial(self, method: str, case: SweepCase, direction_deg, impulse) -> TrialResult:
         """The same trial simulated from t = 0 (no branching). Default: branch from a fresh
@@ -104,19 +130,24 @@ class SimulatorBackend(ABC):
             self._snapshots[key] = self.prepare_case(method, case)
         return self._snapshots[key]
 
-    def run_trial(self, method: str, case: SweepCase, direction_deg, impulse) -> TrialResult:
+    def run_trial(
+        self, method: str, case: SweepCase, direction_deg, impulse, *, early_stop=None
+    ) -> TrialResult:
         """One trial, branched from the cached snapshot of (method, case)."""
-        return self.run_trial_from(self.snapshot(method, case), direction_deg, impulse)
+        snap = self.snapshot(method, case)
+        if early_stop is None:
+            return self.run_trial_from(snap, direction_deg, impulse)
+        return self.run_trial_from(snap, direction_deg, impulse, early_stop=early_stop)
 
 
 _WORKER_BACKENDS: dict[str, SimulatorBackend] = {}
 
 
-def _trial_task(backend: SimulatorBackend, method, case, direction_deg, impulse):
+def _trial_task(backend: SimulatorBackend, method, case, direction_deg, impulse, early_stop):
     """Runs in a worker: the worker's cached backend instance runs the trial."""
     local = _WORKER_BACKENDS.setdefault(backend.cache_key(), backend)
     t0 = time.perf_counter()
-    result = local.run_trial(method, case, direction_deg, impulse)
+    result = local.run_trial(method, case, direction_deg, impulse, early_stop=early_stop)
     return result, time.perf_counter() - t0
 
 
@@ -196,6 +227,47 @@ def _make_executor(executor, workers, dask_address, dask_processes):
     return submit, wait_first, close
 
 
+class _BracketScheduler:
+    """``ready(search key)``: whether a search may run. Without neighbour brackets every
+    search is ready. With them, the wave-0 directions of a (method, case) are ready at once;
+    a wave-1 search becomes ready when its wave-0 neighbours are done, and is then given its
+    start bracket (:func:`~sweeps.disturbance_polygon.neighbour_bracket`). The order depends
+    only on the outcomes, so a resumed sweep asks the same questions."""
+
+    def __init__(self, spec: SweepSpec, searches: dict):
+        self.spec = spec
+        self.searches = searches
+        self.waves = (
+            direction_waves(spec.directions_deg)
+            if spec.neighbour_brackets
+            else dict.fromkeys((float(d) for d in spec.directions_deg), 0)
+        )
+        self._started: set = set()
+
+    def __call__(self, skey) -> bool:
+        method, case, d = skey
+        wave = self.waves[float(d)]
+        if wave == 0 or skey in self._started:
+            return True
+        earlier = [e for e, w in self.waves.items() if w < wave]
+        if not all(self.searches[(method, case, e)].done for e in earlier):
+            return False
+        found = {e: self.searches[(method, case, e)].result for e in earlier}
+        spec = self.spec
+        start = neighbour_bracket(
+            d,
+            found,
+            low=spec.impulse_low,
+            high=spec.impulse_high,
+            tolerance=spec.tolerance,
+            margin=spec.bracket_margin,
+        )
+        if start is not None and start != (spec.impulse_low, spec.impulse_high):
+            self.searches[skey].set_start(*start)
+        self._started.add(skey)
+        return True
+
+
 def run_sweep(
     backend: SimulatorBackend,
     spec: SweepSpec,
@@ -224,6 +296,8 @@ def run_sweep(
         check_scheduler(dask_address)
     for method in spec.methods:  # fail here, not in a worker
         backend.check_method(method)
+
+    early_stop = backend.early_stop_params(spec.early_stop)
     from tqdm import tqdm
 
     t_start = time.perf_counter()
@@ -231,7 +305,8 @@ def run_sweep(
         key: BisectionSearch(low=spec.impulse_low, high=spec.impulse_high, tolerance=spec.tolerance)
         for key in spec.search_keys()
     }
-    fingerprint = sweep_fingerprint(backend)
+    ready = _BracketScheduler(spec, searches)
+    fingerprint = sweep_fingerprint(backend, early_stop=early_stop)
     stale: list = []
     known = read_results(csv_path, fingerprint, stale)
     if stale:
@@ -246,10 +321,14 @@ def run_sweep(
         method, case, d = search_key
         return row_key(backend.name, method, case_columns(case), d, impulse)
 
-    for skey, s in searches.items():  # replay stored outcomes
-        while (q := s.next_query()) is not None and key_of(skey, q) in known:
-            s.record(q, known[key_of(skey, q)])
-            outcome.trials_replayed += 1
+    replayed = True
+    while replayed:  # replay stored outcomes, wave by wave (a wave-1 search starts from its
+        replayed = False  # neighbours' vertices, known once their replays are done)
+        for skey, s in searches.items():
+            while ready(skey) and (q := s.next_query()) is not None and key_of(skey, q) in known:
+                s.record(q, known[key_of(skey, q)])
+                outcome.trials_replayed += 1
+                replayed = True
 
     def remaining_bound():
         return sum(s.max_trials - len(s.history) for s in searches.values() if not s.done)
@@ -294,13 +373,15 @@ def run_sweep(
             active = [k for k, s in searches.items() if not s.done]
             while active and can_submit():
                 for skey in active:
+                    if not ready(skey):
+                        continue
                     q = searches[skey].next_query()
                     if q is None or not can_submit():
                         continue
                     submitted += 1
                     method, case, d = skey
                     t0 = time.perf_counter()
-                    result = backend.run_trial(method, case, d, q)
+                    result = backend.run_trial(method, case, d, q, early_stop=early_stop)
                     record(skey, q, result, time.perf_counter() - t0)
                 active = [k for k in active if not searches[k].done]
             failed = False
@@ -310,26 +391,29 @@ def run_sweep(
         )
         try:
             pending = {}
+            in_flight = set()
 
-            def submit_next(skey):
+            def submit_ready():
+                """One trial in flight for every search that is ready and not done."""
                 nonlocal submitted
-                q = searches[skey].next_query()
-                if q is None or not can_submit():
-                    return
-                method, case, d = skey
-                fut = submit(_trial_task, backend, method, case, d, q)
-                pending[fut] = (skey, q)
-                submitted += 1
+                for skey, s in searches.items():
+                    if skey in in_flight or s.done or not ready(skey) or not can_submit():
+                        continue
+                    q = s.next_query()
+                    method, case, d = skey
+                    fut = submit(_trial_task, backend, method, case, d, q, early_stop)
+                    pending[fut] = (skey, q)
+                    in_flight.add(skey)
+                    submitted += 1
 
-            for skey, s in searches.items():
-                if not s.done:
-                    submit_next(skey)
+            submit_ready()
             while pending:
                 for fut in wait_first(set(pending)):
                     skey, q = pending.pop(fut)
+                    in_flight.discard(skey)
                     result, wall = fut.result()
                     record(skey, q, result, wall)
-                    submit_next(skey)
+                submit_ready()
             failed = False
         finally:
             close(cancel=failed)
