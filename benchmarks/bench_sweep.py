@@ -8,15 +8,25 @@ wall time that branching from the pre-push snapshot saves (LIPM backend).
    branched from the snapshot and simulated in full from t = 0; the wall time of a sweep of
    N trials per case is t_prepare + N t_branch against N t_full.
 
+3. Whole body (``--wholebody``): a fixed set of near-limit trials (proposed, SSP 5 at 70 %
+   left, the committed paper-grid vertex + 0.5 N s at 0, 90, 180, 270 deg, then again at
+   the next directions of the grid; ``--wholebody-trials N``, default 4) run on a process
+   pool of 1 and of 2 workers, trials/min and the scaling 1 -> 2 workers. The wall time
+   includes each worker's walk to the push (one prepare per worker). Early stop is off (its
+   default on the whole body).
+
 On a 2-core machine shared with other jobs the 2-worker figure is bounded by the free cores.
 
-Run: .venv/bin/python benchmarks/bench_sweep.py [--synthetic]   (--synthetic: runner only,
-a 0.2 s sleep per trial, to see the scaling without the simulator)
+Run: .venv/bin/python benchmarks/bench_sweep.py [--synthetic] [--wholebody
+[--wholebody-trials N] [--no-lipm]]   (--synthetic: runner only, a 0.2 s sleep per trial,
+to see the scaling without the simulator)
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
+import csv
 import os
 import tempfile
 import time
@@ -24,9 +34,47 @@ from pathlib import Path
 
 from sweeps.backends import LipmBackend, SyntheticBackend
 from sweeps.disturbance_polygon import SweepCase, SweepSpec
-from sweeps.runner import run_sweep
+from sweeps.runner import _trial_task, run_sweep
 
 CASE = SweepCase(name="p70", fraction_left=0.7)
+ROOT = Path(__file__).resolve().parents[1]
+GRID_ORDER = (0.0, 90.0, 180.0, 270.0, 30.0, 120.0, 210.0, 300.0, 60.0, 150.0, 240.0, 330.0)
+
+
+def wholebody_trials(n: int) -> list[tuple[float, float]]:
+    """n (direction [deg], impulse [N s]) near-limit trials: the committed vertex + 0.5 N s of
+    the proposed method at 70 % left (results/dp_wholebody_3b_full_p70_polygons.csv)."""
+    path = ROOT / "results" / "dp_wholebody_3b_full_p70_polygons.csv"
+    with path.open(newline="") as f:
+        vertex = {
+            float(r["direction_deg"]): float(r["max_impulse_Ns"])
+            for r in csv.DictReader(f)
+            if r["method"] == "proposed"
+        }
+    dirs = [GRID_ORDER[i % len(GRID_ORDER)] for i in range(n)]
+    # past 12 trials the directions repeat with the impulse 1 N s higher each round
+    return [(d, vertex[d] + 0.5 + i // len(GRID_ORDER)) for i, d in enumerate(dirs)]
+
+
+def wholebody_throughput(trials, workers: int) -> float:
+    from sweeps.wholebody import WholeBodyBackend
+
+    backend = WholeBodyBackend()
+    t0 = time.perf_counter()
+    with concurrent.futures.ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [
+            pool.submit(_trial_task, backend, "proposed", CASE, d, impulse, None)
+            for d, impulse in trials
+        ]
+        results = [f.result() for f in futures]
+    wall = time.perf_counter() - t0
+    rate = 60.0 * len(trials) / wall
+    survived = sum(r.survived for r, _ in results)
+    print(
+        f"  {workers} worker(s): {len(trials)} trials ({survived} survived) in {wall:7.1f} s "
+        f"= {rate:6.2f} trials/min (each worker walks to the push once)"
+    )
+    return rate
 
 
 def throughput(backend, spec, workers: int, tmp: Path) -> float:
@@ -78,8 +126,26 @@ def branching(backend: LipmBackend, impulses, direction=270.0) -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--synthetic", action="store_true", help="runner only (sleeping backend)")
+    p.add_argument("--wholebody", action="store_true", help="also the whole-body trials/min")
+    p.add_argument(
+        "--wholebody-trials", type=int, default=4, help="near-limit whole-body trials (>= 1)"
+    )
+    p.add_argument("--no-lipm", action="store_true", help="skip the LIPM (or synthetic) part")
     args = p.parse_args()
+    if args.wholebody_trials < 1:
+        p.error(f"--wholebody-trials = {args.wholebody_trials}: must be >= 1")
     print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.1f}")
+    if not args.no_lipm:
+        lipm_part(args)
+    if args.wholebody:
+        trials = wholebody_trials(args.wholebody_trials)
+        print(f"whole body (proposed, SSP 5 at 70 % left, {len(trials)} near-limit trials):")
+        r1 = wholebody_throughput(trials, 1)
+        r2 = wholebody_throughput(trials, 2)
+        print(f"  scaling 1 -> 2 workers: {r2 / r1:.2f}x")
+
+
+def lipm_part(args) -> None:
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         if args.synthetic:

@@ -12,8 +12,12 @@ For each method, case (SSP 5, 70/50/30 % of the SSP left) and direction (paper c
 robot survives (no fall until the planned walk ends) is found by bisection. Writes
 <out>.csv (one row per trial; rerun the same command to resume an interrupted sweep),
 <out>_polygons.csv (vertices, status, area) and <out>.png (polar plot); prints the areas.
-Bad flags (a direction that is not a finite number or repeats, a bracket or count out of
-range, an unreachable Dask scheduler) stop it with one line before any trial.
+Every other direction starts its bisection from a checked bracket around its neighbours'
+vertices (``--no-neighbour-brackets``: all from [low, high]). ``--early-stop on|off`` ends a
+trial, survived, once the robot has recovered (sweeps.early_stop; default: on for the LIPM,
+where it was validated, off for the whole body). Bad flags (a direction that is not a finite
+number or repeats, a bracket or count out of range, an unreachable Dask scheduler, early stop
+for a backend without a criterion) stop it with one line before any trial.
 """
 
 import argparse
@@ -106,6 +110,25 @@ def main(argv=None) -> int:
     p.add_argument("--low", type=float, help="low end of the bracket [N s]")
     p.add_argument("--high", type=float, help="upper bound of the bracket [N s]")
     p.add_argument(
+        "--early-stop",
+        choices=("default", "on", "off"),
+        default="default",
+        help="end a trial once the robot has recovered (sweeps.early_stop); default: on "
+        "where the criterion is validated (LIPM), off elsewhere",
+    )
+    p.add_argument(
+        "--no-neighbour-brackets",
+        action="store_true",
+        help="every direction bisects from [low, high] (default: every other direction "
+        "starts from a checked bracket around its neighbours' vertices)",
+    )
+    p.add_argument(
+        "--bracket-margin",
+        type=float,
+        default=0.1,
+        help="neighbour bracket margin, fraction of the larger neighbour vertex [-]",
+    )
+    p.add_argument(
         "--workers", type=positive_int, default=2, help="local processes or Dask workers"
     )
     p.add_argument(
@@ -144,6 +167,9 @@ def main(argv=None) -> int:
         impulse_low=args.low if args.low is not None else setting["low"],
         impulse_high=args.high if args.high is not None else setting["high"],
         tolerance=args.tolerance if args.tolerance is not None else setting["tolerance"],
+        neighbour_brackets=not args.no_neighbour_brackets,
+        bracket_margin=args.bracket_margin,
+        early_stop={"default": None, "on": True, "off": False}[args.early_stop],
     )
     try:
         spec.validate()  # the bracket, tolerance and cases, before any backend or trial
@@ -153,6 +179,12 @@ def main(argv=None) -> int:
         backend = make_backend(args)
     except ValueError as error:  # a bad scenario field: one line naming it, exit 2
         p.error(str(error))
+    try:
+        early_stop = backend.early_stop_params(spec.early_stop)
+    except ValueError as error:  # --early-stop on for a backend without a criterion
+        p.error(f"--early-stop: {error}")
+    if early_stop is not None:
+        print(f"early stop on: a trial ends survived once recovered ({early_stop})")
     out = args.out or Path("out") / f"dp_{args.backend}_{args.figure}_{args.setting}"
     out.parent.mkdir(parents=True, exist_ok=True)
     executor = "serial" if args.serial else ("dask" if args.dask is not None else "process")
@@ -170,6 +202,7 @@ def main(argv=None) -> int:
     except ConnectionError as error:  # no Dask scheduler at the address
         print(f"{p.prog}: error: --dask: {error}", file=sys.stderr)
         return 2
+
     outcome.write_polygons_csv(out.parent / f"{out.name}_polygons.csv")
     print(
         f"{outcome.trials_run} trials run, {outcome.trials_replayed} replayed from "

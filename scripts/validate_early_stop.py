@@ -233,35 +233,35 @@ def main(argv=None) -> int:
                 vertices = lipm_vertices(backend, method, case, out)
             else:
                 vertices = committed_vertices(method, case)
-            for d in DIRECTIONS:
+            # nearest the vertex first, every direction, so that a partial run is spread
+            for off, d in ((o, d) for o in sorted(OFFSETS, key=abs) for d in DIRECTIONS):
                 if d not in vertices:
                     continue
-                for off in OFFSETS:
-                    if len(rows) >= args.trials:
-                        break
-                    impulse = round(vertices[d] + off, 6)
-                    key = (method, case_name, impulse_key(d), repr(impulse))
-                    if impulse <= 0 or key in done:
-                        continue
-                    row = run_one(backend, method, case, d, impulse, args.paired)
-                    row.update(
-                        fingerprint=fingerprint,
-                        backend=args.backend,
-                        method=method,
-                        case=case_name,
-                        direction_deg=repr(d),
-                        vertex_estimate_Ns=f"{vertices[d]:.6g}",
-                        impulse_Ns=repr(impulse),
-                    )
-                    sink.write(row)
-                    rows.append({k: str(v) for k, v in row.items()})
-                    done.add(key)
-                    print(
-                        f"  {len(rows):4d} {method} {case_name} {d:5.0f} deg {impulse:7.2f} N s: "
-                        f"full {row['survived_full']}, early {row['survived_early']} "
-                        f"(stop t = {row['early_stop_time']}), {row['wall_full_s']} s",
-                        flush=True,
-                    )
+                if len(rows) >= args.trials:
+                    break
+                impulse = round(vertices[d] + off, 6)
+                key = (method, case_name, impulse_key(d), repr(impulse))
+                if impulse <= 0 or key in done:
+                    continue
+                row = run_one(backend, method, case, d, impulse, args.paired)
+                row.update(
+                    fingerprint=fingerprint,
+                    backend=args.backend,
+                    method=method,
+                    case=case_name,
+                    direction_deg=repr(d),
+                    vertex_estimate_Ns=f"{vertices[d]:.6g}",
+                    impulse_Ns=repr(impulse),
+                )
+                sink.write(row)
+                rows.append({k: str(v) for k, v in row.items()})
+                done.add(key)
+                print(
+                    f"  {len(rows):4d} {method} {case_name} {d:5.0f} deg {impulse:7.2f} N s: "
+                    f"full {row['survived_full']}, early {row['survived_early']} "
+                    f"(stop t = {row['early_stop_time']}), {row['wall_full_s']} s",
+                    flush=True,
+                )
     finally:
         sink.close()
     report(rows, args.backend)

@@ -35,6 +35,7 @@ import numpy as np
 from diagrams.methods import apply_method
 from sweeps.backends import ScenarioBackend, apply_case
 from sweeps.disturbance_polygon import SweepCase
+from sweeps.early_stop import WHOLEBODY_EARLY_STOP, EarlyStopParams, RecoveryWatch
 from sweeps.runner import TrialResult
 
 
@@ -55,7 +56,16 @@ class WholeBodyBackend(ScenarioBackend):
     """Trials on the whole-body walking diagram (diagrams.walking)."""
 
     name = "wholebody"
-    summary_fields = ("push_start", "fall_time", "fall_reason", "max_cp_error", "min_dsp_time")
+    summary_fields = (
+        "push_start",
+        "fall_time",
+        "fall_reason",
+        "max_cp_error",
+        "min_dsp_time",
+        "early_stop_time",
+    )
+    early_stop_criterion = WHOLEBODY_EARLY_STOP
+    early_stop_validated = False  # off by default: docs/decisions.md, "Early stop"
 
     def __init__(self, *, scenario=None, scenario_path: str | None = None, push_duration=0.2):
         super().__init__()
@@ -117,18 +127,26 @@ class WholeBodyBackend(ScenarioBackend):
             simulator=simulator,
         )
 
-    def _result(self, sim, root, outcome, t_push) -> TrialResult:
+    def _result(self, sim, root, outcome, t_push, watch=None) -> TrialResult:
         from diagrams.walking import final_cp_check
 
         log = sim.log(root)
-        outcome = final_cp_check(sim.scenario, outcome, log)
+        stopped = watch is not None and watch.stop and watch.recovered and not outcome.fell
+        if not stopped:  # an early-stopped run is decided survived: no end-of-walk check
+            outcome = final_cp_check(sim.scenario, outcome, log)
         summary = {
             "push_start": t_push,
             "fall_time": outcome.end_time if outcome.fell else math.nan,
-            "fall_reason": outcome.reason,
+            "fall_reason": "recovered (early stop)" if stopped else outcome.reason,
             "max_cp_error": math.nan,
             "min_dsp_time": math.nan,
+            "early_stop_time": math.nan,
         }
+        if watch is not None:
+            summary.update(watch.summary())
+            if not watch.stop:  # observe mode: the run went on to its end
+                summary["early_stop_survived"] = outcome.survived or watch.recovered
+                summary["end_time"] = outcome.end_time
         after = log["time"] >= t_push - 1e-9
         if np.any(after):
             err = log["capture_point"][after] - log["cp_reference"][after]
@@ -136,7 +154,17 @@ class WholeBodyBackend(ScenarioBackend):
             summary["min_dsp_time"] = float(np.min(log["dsp_time"][after]))
         return TrialResult(survived=not outcome.fell, summary=summary)
 
-    def run_trial_from(self, snapshot: WholeBodySnapshot, direction_deg, impulse) -> TrialResult:
+    def run_trial_from(
+        self,
+        snapshot: WholeBodySnapshot,
+        direction_deg,
+        impulse,
+        *,
+        early_stop: EarlyStopParams | None = None,
+        observe: bool = False,
+    ) -> TrialResult:
+        """One trial branched from ``snapshot``; ``early_stop`` and ``observe`` as in
+        :meth:`sweeps.backends.LipmBackend.run_trial_from`."""
         from pydrake.systems.analysis import InitializeParams
 
         from systems.fall_detector import simulate_until_fall
@@ -158,10 +186,21 @@ class WholeBodyBackend(ScenarioBackend):
         root.SetAllCacheEntriesOutOfDate()  # recompute every cache from the cloned state
         sim.clear_logs(root)  # the clone holds the samples up to the push
         simulator.Initialize(InitializeParams(suppress_initialization_events=True))
+        watch = None
+        if early_stop is not None:
+            push = scenario.resolved_pushes()[0]
+            watch = RecoveryWatch(
+                early_stop,
+                t_ssp=scenario.gait.t_ssp,
+                t_dsp=scenario.gait.t_dsp,
+                push_end=push.start_time + push.duration,
+                stop=not observe,
+            )
+            simulator = _WatchedSimulator(simulator, sim, watch)
         outcome = simulate_until_fall(
             simulator, fall_detector=sim.station.fall_detector, duration=scenario.end_time()
         )
-        return self._result(sim, root, outcome, snapshot.push_start)
+        return self._result(sim, root, outcome, snapshot.push_start, watch)
 
     def run_full_trial(self, method: str, case: SweepCase, direction_deg, impulse) -> TrialResult:
         """The same trial from the standing start with the push in the diagram."""
@@ -176,3 +215,71 @@ class WholeBodyBackend(ScenarioBackend):
             simulator, fall_detector=sim.station.fall_detector, duration=scenario.end_time()
         )
         return self._result(sim, simulator.get_context(), outcome, t_push)
+
+
+class _WatchedSimulator:
+    """A Simulator whose monitor also feeds a :class:`~sweeps.early_stop.RecoveryWatch`:
+    ``simulate_until_fall`` installs its fall monitor through ``set_monitor``; this wraps it
+    so that, after the fall check, every ``check_period`` the recovery signals are read from
+    the context (output ports of the walking diagram's blocks, which read their state) and,
+    if the watch stops, the run ends as a non-fall termination. Everything else is the
+    Simulator's."""
+
+    def __init__(self, simulator, sim, watch: RecoveryWatch):
+        from systems.gait_phase import GaitPhase
+
+        self._simulator = simulator
+        self._watch = watch
+        self._from_vector = GaitPhase.from_vector
+        d = sim.diagram
+        self._ports = {
+            "cp": d.GetSubsystemByName("state_estimator").GetOutputPort("capture_point"),
+            "cp_ref": d.GetSubsystemByName("pattern_generator").GetOutputPort("cp_reference"),
+            "phase": d.GetSubsystemByName("pattern_generator").GetOutputPort("gait_phase"),
+            "step": d.GetSubsystemByName("stepping").GetOutputPort("step_update"),
+            "dsp": d.GetSubsystemByName("dsp_scaler").GetOutputPort("dsp_time"),
+            "tilt": d.GetSubsystemByName("station").GetOutputPort("tilt"),
+        }
+        self._systems = {k: p.get_system() for k, p in self._ports.items()}
+
+    def __getattr__(self, name):
+        return getattr(self._simulator, name)
+
+    def _read(self, root, key):
+        port = self._ports[key]
+        return port.Eval(self._systems[key].GetMyContextFromRoot(root))
+
+    def set_monitor(self, fall_monitor) -> None:
+        from pydrake.systems.framework import EventStatus
+
+        watch = self._watch
+        diagram = self._simulator.get_system()
+
+        def monitor(root):
+            status = fall_monitor(root)
+            if status.severity() != EventStatus.Severity.kDidNothing and (
+                status.severity() != EventStatus.Severity.kSucceeded
+            ):
+                return status
+            t = root.get_time()
+            if not watch.due(t):
+                return status
+            phase = self._from_vector(self._read(root, "phase"))
+            err = (
+                np.asarray(self._read(root, "cp"))[:2] - np.asarray(self._read(root, "cp_ref"))[:2]
+            )
+            step = self._read(root, "step")
+            shift = math.hypot(*(np.asarray(step)[:2] - phase.reference_landing))
+            good = watch.good(
+                cp_error=float(np.hypot(*err)),
+                step_shift=shift if phase.is_ssp else 0.0,
+                is_ssp=phase.is_ssp,
+                ssp_time=phase.ssp_time,
+                dsp_time=float(self._read(root, "dsp")[0]),
+                tilt=float(self._read(root, "tilt")[0]),
+            )
+            if watch.update(t, good) and watch.stop:
+                return EventStatus.ReachedTermination(diagram, "recovered (early stop)")
+            return status
+
+        self._simulator.set_monitor(monitor)

@@ -299,3 +299,63 @@ def test_wholebody_trials_branched_from_snapshot_equal_full_simulation():
     assert first.summary["fall_time"] == pytest.approx(full.summary["fall_time"], abs=2e-3)
     assert first.summary["max_cp_error"] == pytest.approx(full.summary["max_cp_error"], rel=0.02)
     assert other.summary["fall_time"] != first.summary["fall_time"]  # the push was swapped
+
+
+@pytest.mark.parametrize("executor", ["serial", "process"])
+def test_neighbour_brackets_find_the_plain_vertices_with_fewer_trials(tmp_path, executor):
+    spec = SweepSpec(
+        methods=("proposed", "cpmpc_khadiv"),
+        cases=CASES,
+        directions_deg=tuple(30.0 * i for i in range(12)),
+        impulse_low=5.0,
+        impulse_high=150.0,
+        tolerance=1.0,
+    )
+    assert spec.neighbour_brackets  # on by default
+    plain_spec = dataclasses.replace(spec, neighbour_brackets=False)
+    plain = run_sweep(
+        SyntheticBackend(), plain_spec, csv_path=tmp_path / "p.csv", executor="serial"
+    )
+    backend = SyntheticBackend()
+    kw = dict(executor=executor, workers=2) if executor == "process" else dict(executor="serial")
+    out = run_sweep(backend, spec, csv_path=tmp_path / "b.csv", progress=False, **kw)
+    assert out.complete and plain.complete
+    for key, s in out.searches.items():
+        method, case, d = key
+        assert abs(s.result - plain.searches[key].result) <= spec.tolerance, key
+        assert s.result <= backend.threshold(method, case, d) < s.result + spec.tolerance
+    assert out.trials_run < plain.trials_run
+    # wave-1 directions (every other one) started from their neighbours' bracket
+    assert out.searches[("proposed", CASES[0], 30.0)].history[0][0] > spec.impulse_low
+    assert out.searches[("proposed", CASES[0], 0.0)].history[0][0] == spec.impulse_low
+    # a rerun replays every trial, wave by wave
+    again = run_sweep(SyntheticBackend(), spec, csv_path=tmp_path / "b.csv", executor="serial")
+    assert again.trials_run == 0 and again.trials_replayed == out.trials_run
+    assert _results(again) == _results(out)
+
+
+def test_early_stop_option_and_fingerprint():
+    from sweeps.csv_cache import sweep_fingerprint
+    from sweeps.early_stop import LIPM_EARLY_STOP
+
+    synthetic = SyntheticBackend()
+    assert synthetic.early_stop_params(None) is None  # no criterion: off by default
+    with pytest.raises(ValueError, match="early_stop = True: the synthetic backend"):
+        run_sweep(
+            synthetic,
+            dataclasses.replace(SPEC, early_stop=True),
+            csv_path="unused.csv",
+            executor="serial",
+        )
+    with pytest.raises(ValueError, match="sweep.early_stop = 'yes'"):
+        dataclasses.replace(SPEC, early_stop="yes").validate()
+    with pytest.raises(ValueError, match="sweep.bracket_margin"):
+        dataclasses.replace(SPEC, bracket_margin=-0.1).validate()
+    lipm = LipmBackend.__new__(LipmBackend)  # the class defaults only, no scenario needed
+    assert lipm.early_stop_params(None) is LIPM_EARLY_STOP  # validated: on by default
+    assert lipm.early_stop_params(False) is None
+    # rows with and without early stop never share a fingerprint
+    with_stop = sweep_fingerprint(synthetic, early_stop=LIPM_EARLY_STOP)
+    assert with_stop != sweep_fingerprint(synthetic)
+    other = dataclasses.replace(LIPM_EARLY_STOP, hold_time=1.0)
+    assert sweep_fingerprint(synthetic, early_stop=other) != with_stop
