@@ -1,13 +1,13 @@
 """Disturbance-polygon sweep throughput: trials per minute with 2 workers against 1, and the
-wall time that branching from the pre-push snapshot saves (LIPM backend).
+wall time that branching from the pre-push snapshot saves (LIPM; whole body with --wholebody).
 
 1. Throughput: the same small LIPM sweep (proposed, SSP 5 at 70 % left, 4 directions,
-   coarse bisection: 16 trials) run on a process pool of 1 and of 2 workers (fresh CSVs),
+   coarse bisection: at most 16 trials) run on a process pool of 1 and of 2 workers (fresh CSVs),
    trials/min; the wall time includes each worker's own walk to the push (prepare_case).
+   The sweep has the spec's defaults: neighbour brackets and, on the LIPM, early stop.
 2. Branching: one (method, case) prepared once (walk to the push), then the same trials
    branched from the snapshot and simulated in full from t = 0; the wall time of a sweep of
    N trials per case is t_prepare + N t_branch against N t_full.
-
 3. Whole body (``--wholebody``): a fixed set of near-limit trials (proposed, SSP 5 at 70 %
    left, the committed paper-grid vertex + 0.5 N s at 0, 90, 180, 270 deg, then again at
    the next directions of the grid; ``--wholebody-trials N``, default 4) run on a process

@@ -188,6 +188,9 @@ def report(rows: list[dict], backend_name: str) -> None:
         f"  trial wall time: {wall_full:.0f} s full length, {saved:.0f} s after the decisions "
         f"= {100 * saved / wall_full:.1f} % saved"
     )
+    surv_wall = sum(float(r["wall_full_s"]) for r in rows if r["survived_full"] == "1")
+    if surv_wall > 0:
+        print(f"  of the survived trials' wall time: {100 * saved / surv_wall:.1f} % saved")
     if decided:
         sim_saved = [float(r["end_time"]) - float(r["early_stop_time"]) for r in decided]
         mean = sum(sim_saved) / len(sim_saved)

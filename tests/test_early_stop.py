@@ -101,3 +101,39 @@ def test_lipm_early_stopped_trial_is_the_prefix_of_the_full_one():
         else:
             assert math.isnan(t_stop) and not early.survived
             assert early.summary["fall_time"] == full.summary["fall_time"]
+
+
+def test_validation_report_counts_flips_and_time_saved(capsys):
+    import runpy
+    from pathlib import Path
+
+    script = Path(__file__).parents[1] / "scripts" / "validate_early_stop.py"
+    report = runpy.run_path(str(script), run_name="lib")["report"]
+
+    def row(full, early, stop, wall, to_decision):
+        return dict(
+            method="proposed",
+            case="p70",
+            direction_deg="0.0",
+            impulse_Ns="40.0",
+            survived_full=str(full),
+            survived_early=str(early),
+            flip=str(int(full != early)),
+            early_stop_time=stop,
+            end_time="16.42",
+            wall_full_s=wall,
+            wall_to_decision_s=to_decision,
+        )
+
+    rows = [
+        row(1, 1, "8.4", "30", "10"),  # decided early: 20 s saved
+        row(0, 0, "nan", "5", ""),  # fell: nothing to save
+        row(0, 1, "9.0", "25", "15"),  # a flip: early stop says survived, it fell later
+    ]
+    report(rows, "lipm")
+    text = capsys.readouterr().out
+    assert (
+        "3 near-limit trials (1 survived full length), 2 decided recovered early, 1 flips" in text
+    )
+    assert "60 s full length, 30 s after the decisions = 50.0 % saved" in text
+    assert "flip: proposed p70 0.0 deg 40.0 N s" in text

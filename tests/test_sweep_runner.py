@@ -262,6 +262,23 @@ def test_example_cli_writes_csvs_and_plot(tmp_path, capsys):
     assert all(r["status"] == "bracketed" for r in rows)
 
 
+def test_example_cli_refuses_early_stop_for_a_backend_without_a_criterion(tmp_path, capsys):
+    import runpy
+    from pathlib import Path
+
+    script = Path(__file__).parents[1] / "examples" / "disturbance_polygon.py"
+    main = runpy.run_path(str(script), run_name="cli")["main"]
+    argv = ["--backend", "synthetic", "--serial", "--out", str(tmp_path / "dp")]
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv + ["--early-stop", "on"])
+    assert exit_info.value.code == 2
+    assert "--early-stop: sweep.early_stop = True" in capsys.readouterr().err
+    assert not (tmp_path / "dp.csv").exists()  # refused before any trial
+    with pytest.raises(SystemExit):
+        main(argv + ["--bracket-margin", "-1"])
+    assert "sweep.bracket_margin" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_wholebody_trials_branched_from_snapshot_equal_full_simulation():
     from diagrams.walking_scenario import WalkingScenario
