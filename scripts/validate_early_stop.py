@@ -52,13 +52,13 @@ CASES = {
 # (method, case) pairs in the order they are used; each with every direction of DIRECTIONS
 PAIRS = (
     ("proposed", "p70"),
-    ("cpmpc_khadiv", "p70"),
     ("proposed", "p30"),
-    ("zmp_mpc_stepping", "p70"),
     ("proposed_dsp", "p30"),
-    ("cpmpc_khadiv", "p30"),
     ("proposed", "p50"),
+    ("zmp_mpc_stepping", "p70"),
     ("no_stepping", "p70"),
+    ("cpmpc_khadiv", "p70"),  # method 2 lands off F_ref,1 by 5 cm unpushed: never decided
+    ("cpmpc_khadiv", "p30"),
 )
 DIRECTIONS = (0.0, 90.0, 180.0, 270.0)  # [deg]
 LOCATE = dict(impulse_low=5.0, impulse_high=150.0, tolerance=8.0)  # [N s]
