@@ -2,7 +2,7 @@
 wall time that branching from the pre-push snapshot saves (LIPM; whole body with --wholebody).
 
 1. Throughput: the same small LIPM sweep (proposed, SSP 5 at 70 % left, 4 directions,
-   coarse bisection: at most 16 trials) run on a process pool of 1 and of 2 workers (fresh CSVs),
+   coarse bisection: about 16 trials) run on a process pool of 1 and of 2 workers (fresh CSVs),
    trials/min; the wall time includes each worker's own walk to the push (prepare_case).
    The sweep has the spec's defaults: neighbour brackets and, on the LIPM, early stop.
 2. Branching: one (method, case) prepared once (walk to the push), then the same trials
