@@ -103,7 +103,9 @@ class LipmBackend(ScenarioBackend):
         "early_stop_time",
     )
     early_stop_criterion = LIPM_EARLY_STOP
-    early_stop_validated = True  # docs/decisions.md, "Early stop": the LIPM validation
+    # off by default until 200 near-limit trials pass (docs/decisions.md, "Early stop": 131
+    # passed without a flip); --early-stop on runs it
+    early_stop_validated = False
 
     def __init__(self, *, scenario=None, scenario_path: str | None = None, push_duration=0.2):
         super().__init__()
