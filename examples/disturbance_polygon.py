@@ -56,6 +56,13 @@ def figure_cases(figure: str):
     return FIGURE_METHODS["4b"], cases
 
 
+def output_path(stem: Path, suffix: str) -> Path:
+    """<stem><suffix>: a dot in the stem stays (dp_0.0005 -> dp_0.0005.csv); a stem given
+    with .csv or .png loses that extension first."""
+    name = stem.name[: -len(stem.suffix)] if stem.suffix in (".csv", ".png") else stem.name
+    return stem.parent / f"{name}{suffix}"
+
+
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
     try:
@@ -192,7 +199,7 @@ def main(argv=None) -> int:
         outcome = run_sweep(
             backend,
             spec,
-            csv_path=out.with_suffix(".csv"),
+            csv_path=output_path(out, ".csv"),
             executor=executor,
             workers=args.workers,
             dask_address=args.dask or None,
@@ -203,15 +210,15 @@ def main(argv=None) -> int:
         print(f"{p.prog}: error: --dask: {error}", file=sys.stderr)
         return 2
 
-    outcome.write_polygons_csv(out.parent / f"{out.name}_polygons.csv")
+    outcome.write_polygons_csv(output_path(out, "_polygons.csv"))
     print(
         f"{outcome.trials_run} trials run, {outcome.trials_replayed} replayed from "
-        f"{out.with_suffix('.csv')}, {outcome.wall_time:.0f} s"
+        f"{output_path(out, '.csv')}, {outcome.wall_time:.0f} s"
     )
     if not outcome.complete:
         print("sweep incomplete: rerun the same command to resume")
         return 1
-    outcome.plot(out.with_suffix(".png"))
+    outcome.plot(output_path(out, ".png"))
     for (method, case, d), search in outcome.searches.items():
         if search.status == "at_upper_bound":
             print(
@@ -256,7 +263,7 @@ def main(argv=None) -> int:
             for c in cases
         ]
         print(f"{top} / {base} - 1 [%]".ljust(16) + "".join(f"{r:+14.1f}" for r in ratios))
-    print(f"wrote {out.with_suffix('.png')}")
+    print(f"wrote {output_path(out, '.png')}")
     return 0
 
 

@@ -39,3 +39,13 @@ def test_scenario_text_with_a_bad_field_names_it():
     path = EXAMPLES / "scenarios" / "push_recovery.yaml"
     with pytest.raises(ValueError, match="scenario.gait.t_dsb: unknown field"):
         load_walking_scenario(path, overrides="gait: {t_dsb: 0.2}\n")
+
+
+def test_polygon_outputs_keep_a_dot_in_the_stem():
+    import runpy
+    from pathlib import Path
+
+    output_path = runpy.run_path("examples/disturbance_polygon.py", run_name="cli")["output_path"]
+    assert output_path(Path("out/dp_0.0005"), ".csv") == Path("out/dp_0.0005.csv")
+    assert output_path(Path("out/dp_0.0005"), "_polygons.csv") == Path("out/dp_0.0005_polygons.csv")
+    assert output_path(Path("out/dp.csv"), ".png") == Path("out/dp.png")
