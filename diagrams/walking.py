@@ -55,8 +55,9 @@ from systems.com_trajectory import ComTrajectory
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
 from systems.gait_phase import GAIT_PHASE_SIZE, REFERENCE_LANDING
 from systems.meshcat_recording import MarkerRecorder, start_recording
+from systems.standing_pose import ik_for_standing
 from systems.swing_foot import SwingFootTrajectory
-from systems.whole_body_ik import WholeBodyIk, WholeBodyIkSystem, ik_for_standing
+from systems.whole_body_ik import WholeBodyIk, WholeBodyIkSystem
 from systems.zmp_controller import ZmpController
 
 # (subsystem name, output port) of every logged signal; the log key is the port name, except

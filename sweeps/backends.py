@@ -254,16 +254,7 @@ class LipmBackend(ScenarioBackend):
         ctx = snapshot.context.Clone()  # the branch: the snapshot with this trial's push
         push = diagram.GetSubsystemByName("push")
         push.set_pushes(push.GetMyMutableContextFromRoot(ctx), scenario.resolved_pushes())
-        watch = None
-        if early_stop is not None:
-            push = scenario.resolved_pushes()[0]
-            watch = RecoveryWatch(
-                early_stop,
-                t_ssp=scenario.gait.t_ssp,
-                t_dsp=scenario.gait.t_dsp,
-                push_end=push.start_time + push.duration,
-                stop=not observe,
-            )
+        watch = RecoveryWatch.for_trial(early_stop, scenario, observe=observe)
         sim, fall = self._simulator(diagram, scenario, summary, context=ctx, watch=watch)
         sim.Initialize(InitializeParams(suppress_initialization_events=True))
         sim.AdvanceTo(scenario.end_time())

@@ -92,6 +92,21 @@ class RecoveryWatch:
         self.recovered_wall: float | None = None  # time.perf_counter() at the decision
         self.wall_start = time.perf_counter()
 
+    @classmethod
+    def for_trial(cls, params: EarlyStopParams | None, scenario, *, observe: bool = False):
+        """The watch of one pushed trial of ``scenario`` (its first push, its nominal gait), or
+        None without ``params``; ``observe``: decide but let the simulation go on."""
+        if params is None:
+            return None
+        push = scenario.resolved_pushes()[0]
+        return cls(
+            params,
+            t_ssp=scenario.gait.t_ssp,
+            t_dsp=scenario.gait.t_dsp,
+            push_end=push.start_time + push.duration,
+            stop=not observe,
+        )
+
     @property
     def recovered(self) -> bool:
         return self.recovered_time is not None

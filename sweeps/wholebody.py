@@ -186,16 +186,8 @@ class WholeBodyBackend(ScenarioBackend):
         root.SetAllCacheEntriesOutOfDate()  # recompute every cache from the cloned state
         sim.clear_logs(root)  # the clone holds the samples up to the push
         simulator.Initialize(InitializeParams(suppress_initialization_events=True))
-        watch = None
-        if early_stop is not None:
-            push = scenario.resolved_pushes()[0]
-            watch = RecoveryWatch(
-                early_stop,
-                t_ssp=scenario.gait.t_ssp,
-                t_dsp=scenario.gait.t_dsp,
-                push_end=push.start_time + push.duration,
-                stop=not observe,
-            )
+        watch = RecoveryWatch.for_trial(early_stop, scenario, observe=observe)
+        if watch is not None:
             simulator = _WatchedSimulator(simulator, sim, watch)
         outcome = simulate_until_fall(
             simulator, fall_detector=sim.station.fall_detector, duration=scenario.end_time()

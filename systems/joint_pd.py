@@ -158,12 +158,14 @@ def set_pd_gains(plant, *, params: JointPdParams, joint_names: Sequence[str]) ->
             actuator.set_controller_gains(PdControllerGains(p=kp[i], d=kd[i]))
 
 
-def _base_velocity_rows(plant, base_body_name: str) -> np.ndarray:
+def _base_velocity_rows(plant, base_body_name: str) -> slice:
+    """The floating base's 6 velocity rows (contiguous: a slice gives views, not copies);
+    empty for a fixed base."""
     body = plant.GetBodyByName(base_body_name)
     if not body.is_floating_base_body():
-        return np.zeros(0, dtype=int)
+        return slice(0, 0)
     start = body.floating_velocities_start_in_v()
-    return np.arange(start, start + 6)
+    return slice(start, start + 6)
 
 
 class GravityCompensationCore:
@@ -188,14 +190,14 @@ class GravityCompensationCore:
             raise ValueError("GravityCompensationCore needs one velocity per actuator (B 0/1)")
         self._actuated_rows = np.argmax(self.B, axis=0)
         self.base_rows = _base_velocity_rows(plant, base_body_name)
-        rows = self.base_rows  # contiguous (a floating base): a slice is a view, not a copy
-        self._base_slice = slice(int(rows[0]), int(rows[-1]) + 1) if len(rows) else slice(0, 0)
         self.total_mass = float(plant.CalcTotalMass(self.context))
         self.foot_frames = [plant.GetBodyByName(n).body_frame() for n in foot_body_names]
         self.sole_points = [np.asarray(p, dtype=float).reshape(3) for p in sole_centre_in_foot]
         if len(self.sole_points) != len(self.foot_frames):
             raise ValueError("sole_centre_in_foot needs one point per foot body")
-        if mode == "contact" and (len(self.foot_frames) == 0 or len(self.base_rows) == 0):
+        if mode == "contact" and (
+            len(self.foot_frames) == 0 or self.base_rows.stop == self.base_rows.start
+        ):
             raise ValueError("gravity_compensation 'contact' needs foot bodies and a free base")
 
     def foot_jacobians(self) -> list[np.ndarray]:
@@ -214,7 +216,7 @@ class GravityCompensationCore:
         """Foot wrenches w_i (6: torque, force; world, at the sole centre) balancing the base
         rows, weighted minimum norm with weight share s_i per foot."""
         jacobians = self.foot_jacobians() if jacobians is None else jacobians
-        base = self._base_slice
+        base = self.base_rows
         Jb = [J[:, base] for J in jacobians]  # 6 x 6 each: A_i = Jb_i^T
         G = shares[0] * (Jb[0].T @ Jb[0])
         for s, Ji in zip(shares[1:], Jb[1:], strict=True):

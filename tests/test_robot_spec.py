@@ -23,7 +23,7 @@ from diagrams.robot_blocks import (
 from models import TOCABI, TOCABI_URDF
 from models.robot_spec import RobotSpec
 from systems.gait_phase import LEFT, RIGHT
-from systems.whole_body_ik import ik_for_standing
+from systems.standing_pose import ik_for_standing
 
 COM_HEIGHT = 0.86  # [m] standing CoM height of the IK target (knees bent)
 # every body, joint and frame name of the URDF changes (in this order)

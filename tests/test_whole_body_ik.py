@@ -17,15 +17,14 @@ from diagrams.robot_blocks import make_state_estimator, make_whole_body_ik
 from diagrams.scenario import Scenario
 from diagrams.tocabi_station import make_tocabi_station
 from models import TOCABI
+from systems.standing_pose import ik_for_standing, standing_targets
 from systems.whole_body_ik import (
     IkTargets,
     WholeBodyIk,
     WholeBodyIkParams,
     WholeBodyIkSystem,
-    ik_for_standing,
     rotation_error,
     rpy_to_matrix,
-    standing_targets,
 )
 
 COM_HEIGHT = 0.86  # [m] walking height used in these tests (knees bent)
