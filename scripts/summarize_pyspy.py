@@ -1,0 +1,76 @@
+"""Where the closed loop's time goes, from a py-spy raw (collapsed-stack) profile.
+
+    pip install py-spy   # a profiling tool, not a project dependency
+    py-spy record --native -r 100 --format raw -o prof.txt -- \
+        .venv/bin/python benchmarks/bench_walking.py --steps 1 --plant-seconds 0.5
+    python scripts/summarize_pyspy.py prof.txt
+
+Only the samples inside ``closed_loop`` (the benchmark's walk) count. Each sample is put in
+one class: inside a Python callback of a block (its pydrake calls included), in the plant's
+SAP contact solve, in the rest of the MultibodyPlant, or in the rest of the C++ framework
+(the Simulator's event dispatch, cache and port evaluation). Then the Python callbacks by
+block entry point (inclusive; entry points nest, e.g. the velocity feed-forward's includes the
+IK's).
+"""
+
+import argparse
+import collections
+import re
+
+
+def _short(frame: str) -> str:
+    frame = re.sub(r" \((/\S*/(site-packages|main|wt-[^/]+)/)?", " (", frame)
+    return re.sub(r":\d+\)$", ")", frame)
+
+
+def summarize(path: str, top: int = 15) -> None:
+    total = 0
+    classes = collections.Counter()
+    blocks = collections.Counter()
+    with open(path) as lines:
+        for line in lines:
+            stack, count = line.rstrip().rsplit(" ", 1)
+            if "closed_loop" not in stack:
+                continue
+            n = int(count)
+            total += n
+            frames = stack.split(";")
+            inside = [i for i, f in enumerate(frames) if "simulate_until_fall" in f]
+            below = frames[inside[0] + 1 :] if inside else frames
+            python = [f for f in below if ".py:" in f]
+            if python:
+                classes["Python callbacks of the blocks (their pydrake calls included)"] += n
+                seen = set()
+                for f in python:
+                    key = _short(f)
+                    if re.search(r"\((\S*/)?systems/", f) and key not in seen:
+                        seen.add(key)
+                        blocks[key] += n
+                continue
+            text = ";".join(below)
+            if "SapSolver" in text or "SapDriver" in text:
+                classes["plant: SAP contact solve"] += n
+            elif "multibody::" in text:
+                classes["plant: other MultibodyPlant"] += n
+            else:
+                classes["framework: Simulator, events, caches, ports"] += n
+    if total == 0:
+        raise SystemExit(f"{path}: no sample inside closed_loop (a bench_walking.py profile?)")
+    print(f"{total} samples in the closed loop")
+    for key, n in classes.most_common():
+        print(f"  {100 * n / total:5.1f} %  {key}")
+    print("Python callbacks by function in systems/ (inclusive):")
+    for key, n in blocks.most_common(top):
+        print(f"  {100 * n / total:5.1f} %  {key}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("profile", help="py-spy --format raw output")
+    parser.add_argument("--top", type=int, default=15, help="functions listed")
+    args = parser.parse_args()
+    summarize(args.profile, args.top)
+
+
+if __name__ == "__main__":
+    main()
