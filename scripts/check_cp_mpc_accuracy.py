@@ -6,9 +6,10 @@
 Runs the LIPM walk of ``--scenario`` (default the Fig. 3(a) push,
 examples/scenarios/lipm_fig3a.yaml), records the inputs of every CP-MPC solve (the horizon, the
 measured CP xi_0, the ZMP applied over the previous sample p_{-1}) and the controller's answer
-(P, dF, wall time per axis), re-solves each problem with Clarabel and prints one markdown table
-row: max and p99 |P_0 - Clarabel| and max |dF_1 - Clarabel| over the solves from the push on,
-the largest difference anywhere in P and dF, and the median and p99 solve time per axis.
+(P, dF, solve times per axis), re-solves each problem with Clarabel and prints one markdown
+table row: max and p99 |P_0 - Clarabel| and max |dF_1 - Clarabel| over the solves from the push
+on, and the median and p99 solve time per axis (thread CPU and wall) over all solves; the line
+above it gives the largest difference anywhere in P and dF.
 
 The reference (:func:`reference_solve`) is written from eq. (4)-(6) directly and shares no
 matrix with ``systems/cp_mpc.py``: the CPs xi_1..xi_N are variables, eq. (4)
@@ -48,6 +49,7 @@ class Problem:
     df: np.ndarray  # (m, 2) the controller's dF [m]
     status: float  # 0 solved, 1 fallback [-]
     solve_time: np.ndarray  # (2,) wall time per axis [s]
+    solve_cpu_time: np.ndarray  # (2,) thread CPU time per axis [s]
 
 
 def record_problems(scenario) -> tuple[list[Problem], object]:
@@ -69,6 +71,7 @@ def record_problems(scenario) -> tuple[list[Problem], object]:
                 df=plan.df.copy(),
                 status=plan.status,
                 solve_time=plan.solve_time.copy(),
+                solve_cpu_time=plan.solve_cpu_time.copy(),
             )
         )
         return plan
@@ -216,8 +219,8 @@ def main(argv=None):
     t_push = min((p.start_time for p in scenario.resolved_pushes()), default=0.0)
     after = [pr for pr in problems if pr.hz.t0 >= t_push - 1e-9]
     acc = accuracy(after, scenario.mpc, scenario.lipm.com_height)
-    times = np.array([pr.solve_time for pr in problems]) * 1e3
-    med, p99 = np.median(times, axis=0), np.percentile(times, 99, axis=0)
+    cpu = np.array([pr.solve_cpu_time for pr in problems]) * 1e3
+    wall = np.array([pr.solve_time for pr in problems]) * 1e3
     print(
         f"{len(problems)} solves, {acc.solves} from the push at {t_push:.2f} s; "
         f"survived={result.survived}, {acc.fallbacks} fallbacks, {acc.over_1mm} axis solves "
@@ -226,12 +229,17 @@ def main(argv=None):
     )
     print(
         "| max / p99 abs(P_0 - Clarabel) [mm] | max abs(dF_1 - Clarabel) [mm] "
-        "| median x / y [ms] | p99 x / y [ms] |"
+        "| CPU median / p99 x, y [ms] | wall median / p99 x, y [ms] |"
     )
     print("|---|---|---|---|")
+
+    def ms(t):
+        med, p99 = np.median(t, axis=0), np.percentile(t, 99, axis=0)
+        return f"{med[0]:.2f} / {p99[0]:.2f}, {med[1]:.2f} / {p99[1]:.2f}"
+
     print(
         f"| {acc.p0_max * 1e3:.3f} / {acc.p0_p99 * 1e3:.3f} | {acc.df1_max * 1e3:.3f} "
-        f"| {med[0]:.2f} / {med[1]:.2f} | {p99[0]:.2f} / {p99[1]:.2f} |"
+        f"| {ms(cpu)} | {ms(wall)} |"
     )
 
 

@@ -13,8 +13,18 @@ from its reference, r_k = (p_k - p_ref,k) - (p_{k-1} - p_ref,k-1), so that the u
 Constraints: b_p_lo <= A_p [P; dF] <= b_p_hi with A_p = [I_N, -S_f] (ZMP bounds of each
 sample relaxed by the footstep displacement; S_f is kept per bound side and axis because in
 a DSP the lower and upper bounds can come from different feet) and b_f_lo <= dF <= b_f_hi
-(leg kinematics and collision; unused dF pinned to 0). The programs are built once (fixed N
-and m_max); each solve updates the cost, A_p and the bounds, and runs OSQP.
+(leg kinematics and collision; unused dF pinned to 0).
+
+``hessian`` and ``linear_cost`` give this QP in [P; dF] (P condensed out of eq. (4)), which is
+ill-conditioned: Gamma holds A^k up to A^N = e^{omega N Ts} (about 145 at N = 75), and OSQP
+stops on it up to cm from the optimum. OSQP is given the same QP in the CPs instead:
+z = [xi_1..xi_N; dF] with P eliminated by eq. (4) solved for the ZMP,
+p_k = (xi_{k+1} - A xi_k) / B, i.e. P = L X + c_0 with L = (I_N - A E) / B (E the
+subdiagonal shift) and c_0 = -(A / B) xi_0 e_1. Its Hessian 2 diag(w_xi) + 2 w_p L'D'DL is
+banded and well conditioned, and the ZMP rows become [L, -S_f] with bounds less c_0
+(``program_hessian``, ``program_cost``, ``zmp_map``). The programs are built once (fixed N
+and m_max); each solve updates the linear cost, the ZMP rows and the bounds, and runs OSQP
+(polishing on: the solution is that of the active set OSQP finds).
 """
 
 import logging
@@ -25,7 +35,11 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from systems.capture_point import cp_prediction_matrices, natural_frequency
+from systems.capture_point import (
+    cp_discretisation,
+    cp_prediction_matrices,
+    natural_frequency,
+)
 from systems.footstep_mpc import CpMpcPlan, FootstepMpc, declare_plan_state_and_outputs
 from systems.mpc_horizon import MpcHorizon
 from systems.validation import require_finite, require_in_range, require_positive
@@ -50,6 +64,8 @@ class CpMpcParams:
     eps_abs: float = 1e-5  # OSQP absolute tolerance [-]
     eps_rel: float = 1e-5  # OSQP relative tolerance [-]
     max_iter: int = 10000  # OSQP iteration limit [-]
+    check_termination: int = 5  # OSQP checks its tolerances every this many iterations [-]
+    scaling: int = 2  # OSQP Ruiz scaling iterations of the problem data [-]
 
     def validate(self, prefix: str = "mpc") -> None:
         require_in_range(f"{prefix}.horizon_samples", self.horizon_samples, 2, 1000)
@@ -67,6 +83,8 @@ class CpMpcParams:
             require_positive(f"{prefix}.{name}", getattr(self, name))
         require_in_range(f"{prefix}.n_near", self.n_near, 1, self.horizon_samples)
         require_in_range(f"{prefix}.max_iter", self.max_iter, 10, 10**6)
+        require_in_range(f"{prefix}.check_termination", self.check_termination, 1, 1000)
+        require_in_range(f"{prefix}.scaling", self.scaling, 0, 100)
 
     def cp_weights(self) -> np.ndarray:
         """w_xi,k for xi_1..xi_N."""
@@ -101,28 +119,67 @@ class CpMpc(FootstepMpc):
         self.hessian = np.zeros((n + m, n + m))
         self.hessian[:n, :n] = 2.0 * hp
         self.hessian[n:, n:] = 2.0 * params.w_step * np.eye(m)
+        self.a, self.b = cp_discretisation(self.omega, params.sample_time)
+        self._zmp_of_cp = (np.eye(n) - self.a * np.eye(n, k=-1)) / self.b
+        rate = diff @ self._zmp_of_cp
+        self.program_hessian = np.zeros((n + m, n + m))
+        self.program_hessian[:n, :n] = 2.0 * (
+            np.diag(self.w_xi) + params.w_zmp_rate * rate.T @ rate
+        )
+        self.program_hessian[n:, n:] = 2.0 * params.w_step * np.eye(m)
         self._setup_programs(
             n=n,
             m=m,
-            hessian=self.hessian,
+            hessian=self.program_hessian,
             params=params,
             polishing=True,
             footstep_adjustment=footstep_adjustment,
+            osqp_extra={"check_termination": params.check_termination, "scaling": params.scaling},
         )
 
-    def linear_cost(self, hz: MpcHorizon, xi0: float, p_last: float, axis: int) -> np.ndarray:
-        """b of the cost 0.5 z'Qz + b'z for one axis."""
-        n = self.n
-        e = np.zeros(n)
+    def rate_offset(self, hz: MpcHorizon, p_last: float, axis: int) -> np.ndarray:
+        """e (N,) of the ZMP-rate residuals r = D P - e (eq. 5; D the first difference):
+        e_0 = p_{-1} and, with ``rate_about_reference``, e_k += p_ref,k - p_ref,k-1
+        (p_ref,-1 = ``hz.p_ref_prev``)."""
+        e = np.zeros(self.n)
         e[0] = p_last
         if self.params.rate_about_reference:
             pr = hz.p_ref[:, axis]
             e[0] += pr[0] - hz.p_ref_prev[axis]
             e[1:] = np.diff(pr)
+        return e
+
+    def linear_cost(self, hz: MpcHorizon, xi0: float, p_last: float, axis: int) -> np.ndarray:
+        """b of the cost 0.5 z'Qz + b'z (Q = ``hessian``) in z = [P; dF] for one axis."""
+        n = self.n
+        e = self.rate_offset(hz, p_last, axis)
         err0 = self.phi * xi0 - hz.xi_ref[:, axis]
         b = np.zeros(n + self.m)
         b[:n] = 2.0 * (
             self.gamma.T @ (self.w_xi * err0) - self.params.w_zmp_rate * self._diff.T @ e
+        )
+        return b
+
+    def zmp_map(self, xi0: float):
+        """(L (N, N), c_0 (N,), inverse) of P = L X + c_0, X = [xi_1..xi_N], from the measured
+        xi_0 = ``xi0`` (eq. (4) solved for p_k); ``inverse(P)`` = Phi xi_0 + Gamma P = X."""
+        c0 = np.zeros(self.n)
+        c0[0] = -self.a * xi0 / self.b
+        return self._zmp_of_cp, c0, lambda zmp: self.phi * xi0 + self.gamma @ zmp
+
+    def program_cost(self, hz: MpcHorizon, xi0: float, p_last: float, axis: int) -> np.ndarray:
+        """b of the cost 0.5 z'Qz + b'z (Q = ``program_hessian``) in z = [xi_1..xi_N; dF]:
+        -2 w_xi xi_ref + 2 w_p (DL)'(D c_0 - e) on X, 0 on dF (the same cost as
+        ``linear_cost``'s up to a constant)."""
+        n = self.n
+        _, c0, _ = self.zmp_map(xi0)
+        rate = self._diff @ self._zmp_of_cp
+        b = np.zeros(n + self.m)
+        b[:n] = 2.0 * (
+            -self.w_xi * hz.xi_ref[:, axis]
+            + self.params.w_zmp_rate
+            * rate.T
+            @ (self._diff @ c0 - self.rate_offset(hz, p_last, axis))
         )
         return b
 
@@ -144,12 +201,13 @@ class CpMpc(FootstepMpc):
         df_lb, df_ub = self.step_bounds(hz)
         zmp, df, times, cpu, ok = self.solve_axes(
             hz,
-            costs=[self.linear_cost(hz, cp[axis], p_last[axis], axis) for axis in range(2)],
-            hessians=[self.hessian, self.hessian],
+            costs=[self.program_cost(hz, cp[axis], p_last[axis], axis) for axis in range(2)],
+            hessians=[self.program_hessian, self.program_hessian],
             df_bounds=(df_lb, df_ub),
             guess=self._shifted(previous, hz),
             label="CP-MPC",
             log=_log,
+            zmp_maps=[self.zmp_map(cp[axis]) for axis in range(2)],
         )
         plan = self._plan(hz, cp, zmp, df, 0.0 if ok else 1.0, times)
         plan.solve_cpu_time = cpu

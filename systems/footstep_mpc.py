@@ -25,9 +25,10 @@ from systems.qp_logging import solve_logged
 SOLVER_STATS_SIZE = 4  # solver_stats port: wall time x, y [s], thread CPU time x, y [s]
 
 
-def osqp_solver(params, *, polishing: bool):
+def osqp_solver(params, *, polishing: bool, extra: dict | None = None):
     """(OsqpSolver, SolverOptions) with ``params``' eps_abs, eps_rel and max_iter, warm
-    starting on (OSQP 1.x option names)."""
+    starting on, and the further OSQP settings ``extra`` = {name: int} (OSQP 1.x option
+    names)."""
     solver, options = OsqpSolver(), SolverOptions()
     sid = solver.solver_id()
     for name, value in (
@@ -37,6 +38,7 @@ def osqp_solver(params, *, polishing: bool):
         ("polishing", int(polishing)),
         ("warm_starting", 1),
         ("verbose", 0),
+        *(extra or {}).items(),
     ):
         options.SetOption(sid, name, value)
     return solver, options
@@ -77,10 +79,12 @@ class FootstepMpc:
     subclass with :meth:`_setup_programs`. ``footstep_adjustment`` False pins dF to the plan
     (the "previous CP-MPC" of [11] and "no stepping")."""
 
-    def _setup_programs(self, *, n, m, hessian, params, polishing, footstep_adjustment):
+    def _setup_programs(
+        self, *, n, m, hessian, params, polishing, footstep_adjustment, osqp_extra=None
+    ):
         self.n, self.m = int(n), int(m)
         self.footstep_adjustment = bool(footstep_adjustment)
-        self.solver, self.options = osqp_solver(params, polishing=polishing)
+        self.solver, self.options = osqp_solver(params, polishing=polishing, extra=osqp_extra)
         self._axes = [axis_program(self.n, self.m, hessian) for _ in range(2)]
 
     def zmp_constraint(self, hz: MpcHorizon, axis: int):
@@ -110,21 +114,34 @@ class FootstepMpc:
         df = np.vstack([previous.df[shift:], np.zeros((min(shift, self.m), 2))])
         return zmp, df
 
-    def solve_axes(self, hz: MpcHorizon, *, hessians, costs, df_bounds, guess, label, log):
+    def solve_axes(
+        self, hz: MpcHorizon, *, hessians, costs, df_bounds, guess, label, log, zmp_maps=None
+    ):
         """Per axis, update the cost, the ZMP constraint and the dF bounds of the program
         built once, then solve it with OSQP warm-started from ``guess`` (the previous plan
-        shifted). If either axis fails, both fall back to ``guess`` (or the clipped reference
-        when there is none) and a warning is logged. Returns (zmp (N, 2), dF (m, 2), wall
-        times (2,), CPU times (2,), ok)."""
+        shifted). The program's variables are z = [x (N); dF (m)]: x = P, or with
+        ``zmp_maps`` = per axis (M (N, N), c (N,), x_of) the variables of P = M x + c
+        (``x_of(P)`` the inverse map, for the warm start), ``hessians`` and ``costs`` then
+        being the cost's in z. If either axis fails, both fall back to ``guess`` (or the
+        clipped reference when there is none) and a warning is logged. Returns (zmp (N, 2),
+        dF (m, 2), wall times (2,), CPU times (2,), ok)."""
         n, m = self.n, self.m
         df_lb, df_ub = df_bounds
         zmp, df = np.zeros((n, 2)), np.zeros((m, 2))
         times, cpu, ok = np.zeros(2), np.zeros(2), True
         for axis, (prog, z, cost, zcon, scon) in enumerate(self._axes):
-            cost.evaluator().UpdateCoefficients(hessians[axis], costs[axis])
-            zcon.evaluator().UpdateCoefficients(*self.zmp_constraint(hz, axis))
+            cost.evaluator().UpdateCoefficients(hessians[axis], costs[axis], 0.0, True)
+            a_p, lo, hi = self.zmp_constraint(hz, axis)
+            if zmp_maps is not None:  # A_p's P columns are [I_N; I_N]: they become [M; M]
+                mat, off, _ = zmp_maps[axis]
+                a_p[:n, :n] = a_p[n:, :n] = mat
+                lo, hi = lo - np.r_[off, off], hi - np.r_[off, off]
+            zcon.evaluator().UpdateCoefficients(a_p, lo, hi)
             scon.evaluator().set_bounds(df_lb[:, axis], df_ub[:, axis])
-            x0 = None if guess is None else np.concatenate([guess[0][:, axis], guess[1][:, axis]])
+            x0 = None
+            if guess is not None:
+                p0 = guess[0][:, axis] if zmp_maps is None else zmp_maps[axis][2](guess[0][:, axis])
+                x0 = np.concatenate([p0, guess[1][:, axis]])
             t_start, c_start = time.perf_counter(), time.thread_time()
             result = solve_logged(  # the ZMP rows are one-sided: only the dF bounds can cross
                 self.solver,
@@ -140,6 +157,8 @@ class FootstepMpc:
             if result.is_success():
                 sol = result.GetSolution(z)
                 zmp[:, axis], df[:, axis] = sol[:n], sol[n:]
+                if zmp_maps is not None:
+                    zmp[:, axis] = zmp_maps[axis][0] @ sol[:n] + zmp_maps[axis][1]
             else:
                 ok = False
                 log.warning(

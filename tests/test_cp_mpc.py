@@ -1,12 +1,16 @@
 """CP-MPC, eq. (4)-(6): nominal tracking, saturation and stepping, KKT, fallback."""
 
+import importlib.util
 import logging
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
+from diagrams.lipm_walking import load_lipm_scenario
 from diagrams.tocabi_station import tocabi_support_geometry
 from systems.cp_mpc import CpMpc, CpMpcController, CpMpcParams
 from systems.footstep_planner import GaitParams
@@ -120,6 +124,31 @@ def test_unconstrained_solution_matches_closed_form(pattern):
         np.testing.assert_allclose(np.r_[plan.zmp[:, axis], plan.df[:, axis]], z, atol=1e-4)
 
 
+def test_cp_form_is_the_condensed_qp(pattern):
+    """The program OSQP solves (z = [xi_1..xi_N; dF], P = L X + c_0) has the cost of the QP in
+    [P; dF] up to a constant, and its ZMP map inverts eq. (4)'s prediction."""
+    hz, xi_ref0 = horizon(pattern, 6.4)
+    mpc = make_mpc()
+    rng = np.random.default_rng(3)
+    xi0, p_last = xi_ref0[0] - 0.08, hz.p_ref_prev[0] + 0.01
+    b_p = mpc.linear_cost(hz, xi0, p_last, 0)
+    b_x = mpc.program_cost(hz, xi0, p_last, 0)
+    mat, off, inverse = mpc.zmp_map(xi0)
+    gaps = []
+    for _ in range(4):
+        zmp, df = hz.p_ref[:, 0] + 0.05 * rng.standard_normal(75), rng.standard_normal(3)
+        x = inverse(zmp)
+        np.testing.assert_allclose(x, mpc.phi * xi0 + mpc.gamma @ zmp)
+        np.testing.assert_allclose(mat @ x + off, zmp, atol=1e-9)
+        z_p, z_x = np.r_[zmp, df], np.r_[x, df]
+        cost_p = 0.5 * z_p @ mpc.hessian @ z_p + b_p @ z_p
+        cost_x = 0.5 * z_x @ mpc.program_hessian @ z_x + b_x @ z_x
+        gaps.append(cost_p - cost_x)
+    np.testing.assert_allclose(gaps, gaps[0], atol=1e-6 * abs(gaps[0]) + 1e-6)
+    # and its Hessian is far better conditioned than the condensed one
+    assert np.linalg.cond(mpc.program_hessian) < 1e-3 * np.linalg.cond(mpc.hessian)
+
+
 def test_failed_solve_keeps_previous_plan_shifted(pattern, caplog):
     hz, xi_ref0 = horizon(pattern, 5.9)
     xi0 = xi_ref0 + np.array([-0.15, 0.0])
@@ -150,3 +179,40 @@ def test_leaf_system_outputs(pattern):
     assert mpc.GetOutputPort("mpc_status").Eval(ctx)[0] == 0.0
     # xi_T: the predicted CP at the end of SSP 5 lies behind the CP now (pushed backwards)
     assert mpc.GetOutputPort("cp_end_of_ssp").Eval(ctx)[0] < xi_ref0[0] - 0.15
+
+
+def load_accuracy_script():
+    path = Path(__file__).resolve().parents[1] / "scripts" / "check_cp_mpc_accuracy.py"
+    spec = importlib.util.spec_from_file_location("check_cp_mpc_accuracy", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["check_cp_mpc_accuracy"] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+# the Fig. 3(a) push (225 N in -x for 0.2 s) moved to the first SSP, the run ending 0.5 s later
+PUSHED_WALK = (
+    "{pushes: [{magnitude: 225.0, direction_deg: 270.0, duration: 0.2, start_time: 1.3}], "
+    "duration: 1.8}"
+)
+
+
+def test_pushed_walk_matches_independent_clarabel_solve():
+    """Every CP-MPC solve of a pushed LIPM walk from the push on: P and dF within 1 mm of
+    Clarabel on the non-condensed eq. (4)-(6) (CPs as variables, eq. (4) as equalities)."""
+    check = load_accuracy_script()
+    scenario = load_lipm_scenario(str(check.SCENARIO), overrides=PUSHED_WALK)
+    problems, result = check.record_problems(scenario)
+    assert result.survived
+    after = [pr for pr in problems if pr.hz.t0 >= 1.3 - 1e-9]
+    assert len(after) >= 20
+    d_p, d_df, df_ref = [], [], []
+    for pr in after:
+        assert pr.status == 0.0
+        zmp, df = check.reference_solve(pr, scenario.mpc, scenario.lipm.com_height)
+        d_p.append(np.abs(pr.zmp - zmp).max())
+        d_df.append(np.abs(pr.df - df).max())
+        df_ref.append(np.abs(df[0, 0]))
+    assert max(df_ref) > 0.02  # the push really moves the next step
+    assert max(d_p) < 1e-3, f"max |P - Clarabel| = {max(d_p) * 1e3:.3f} mm"
+    assert max(d_df) < 1e-3, f"max |dF - Clarabel| = {max(d_df) * 1e3:.3f} mm"
