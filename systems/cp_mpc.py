@@ -121,7 +121,7 @@ class CpMpc(FootstepMpc):
         self.hessian[n:, n:] = 2.0 * params.w_step * np.eye(m)
         self.a, self.b = cp_discretisation(self.omega, params.sample_time)
         self._zmp_of_cp = (np.eye(n) - self.a * np.eye(n, k=-1)) / self.b
-        rate = diff @ self._zmp_of_cp
+        self._rate_of_cp = rate = diff @ self._zmp_of_cp  # D L: ZMP rates from X
         self.program_hessian = np.zeros((n + m, n + m))
         self.program_hessian[:n, :n] = 2.0 * (
             np.diag(self.w_xi) + params.w_zmp_rate * rate.T @ rate
@@ -173,7 +173,7 @@ class CpMpc(FootstepMpc):
         ``linear_cost``'s up to a constant)."""
         n = self.n
         _, c0, _ = self.zmp_map(xi0)
-        rate = self._diff @ self._zmp_of_cp
+        rate = self._rate_of_cp
         b = np.zeros(n + self.m)
         b[:n] = 2.0 * (
             -self.w_xi * hz.xi_ref[:, axis]
