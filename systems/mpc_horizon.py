@@ -35,7 +35,10 @@ class SupportGeometry:
     step_dy_outward: float = 0.12  # dF_y bound away from the support foot [m] (kinematics)
     step_dy_inward: float = 0.05  # dF_y bound towards the support foot [m] (leg collision)
     max_footsteps: int = 3  # m_max: dF variables per axis in the MPC [-]
-    freeze_time: float = 0.1  # in the last part of an SSP dF_1 is pinned to the planned landing [s]
+    freeze_time: float = 0.1  # t_freeze: the frozen window [T_fix, T_ssp] at the end of an SSP [s]
+    # True: dF_1 is pinned to the landing in force (F_fix) inside the window; False (Sec. V-B):
+    # dF_1 stays free there, the MPC's demand that F_nom = F_ref,1 + dF_1 of eq. (7) follows [-]
+    pin_landing_in_window: bool = False
 
     @classmethod
     def for_sole(cls, x_range, width: float, **fields) -> "SupportGeometry":
@@ -85,6 +88,11 @@ class SupportGeometry:
         require_nonnegative(f"{prefix}.step_dy_inward", self.step_dy_inward, unit="m")
         require_in_range(f"{prefix}.max_footsteps", self.max_footsteps, 1, 10)
         require_nonnegative(f"{prefix}.freeze_time", self.freeze_time, unit="s")
+        if not isinstance(self.pin_landing_in_window, bool):
+            raise ValueError(
+                f"{prefix}.pin_landing_in_window must be true or false, "
+                f"got {self.pin_landing_in_window!r}"
+            )
 
     def foot_box(self, ankle, *, margins: bool = True):
         """(lower (2,), upper (2,)) corners of the ZMP region of one foot at ``ankle``."""
@@ -130,8 +138,17 @@ def build_horizon(
     DSP the bounds are the box of both feet: per axis the lower bound comes from the foot whose
     sole reaches lower (in the plan in force) and the upper bound from the other one, so S_f is
     kept per bound side and axis (``s_lower``, ``s_upper``, entries 0/1); the box is inside the
-    true two-foot box for any dF. Unused dF are pinned to 0;
-    inside the last ``freeze_time`` of an SSP dF_1 is pinned to the landing in force.
+    true two-foot box for any dF. Unused dF are pinned to 0.
+
+    Frozen window (the last ``freeze_time`` of an SSP, where the stepping controller holds
+    F_fix): by default dF_1 keeps its leg-reach box and the bounds of the samples on landing 1
+    keep moving with it, as if the step could still follow. This is Sec. V-B's reading: F^opt
+    is still calculated by eq. (7) from F_nom = F_ref,1 + dF_1, so F^opt - F_fix of eq. (8)
+    is the MPC's demand for a further step. The swing foot still lands at F_fix (the pattern
+    follows ``step_update``), and from the touchdown on the horizon is built on the landing in
+    force. Bounds on F_fix with dF_1 free would leave dF_1 in the cost term w_f ||dF||^2 only,
+    i.e. dF_1 = 0 (the plan), not a demand. ``pin_landing_in_window`` pins dF_1 to the landing
+    in force instead (dF_lb = dF_ub = F_fix - F_ref,1).
     """
     s = st.schedule
     nst = s.n_steps
@@ -205,7 +222,8 @@ def build_horizon(
     for j in range(min(m, nst - k1)):
         if used[j]:
             df_planned[j] = s.landing_pos[k1 + j] - core.reference_landing(st, k1 + j)
-    if is_ssp0 and ends[q0] - t0 <= geom.freeze_time:
+    in_window = is_ssp0 and ends[q0] - t0 <= geom.freeze_time
+    if in_window and geom.pin_landing_in_window:
         df_lb[0] = df_ub[0] = df_planned[0]
     return MpcHorizon(
         t0=t0,

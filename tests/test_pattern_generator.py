@@ -1,5 +1,7 @@
 """Walking pattern generator: eq. (2) consistency, re-planning continuity, horizon, S_f."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -104,9 +106,50 @@ def test_horizon_selection_matrix_and_bounds(core):
     np.testing.assert_allclose(hz.df_lb[2], 0.0)
     np.testing.assert_allclose(hz.df_ub[2], 0.0)
     assert hz.t_ssp_end == pytest.approx(end5)
-    # in the frozen window dF_1 is pinned to the landing in force
-    late = core.horizon(st, end5 - 0.05, geom, 75, 0.02)
-    np.testing.assert_allclose(late.df_lb[0], late.df_ub[0])
+
+
+def test_frozen_window_leaves_df1_free_unless_pinned(core):
+    """In the last t_freeze of an SSP dF_1 keeps its leg-reach box (Sec. V-B: F_nom of eq. (7)
+    keeps the MPC's demand) and the bounds on landing 1 still move with it; the option
+    ``pin_landing_in_window`` pins it to the landing in force, F_fix - F_ref,1."""
+    st = core.initial_state()
+    t = 0.0
+    while t < 5.9:  # SSP 5, 0.42 s left: the stepping controller moves the landing
+        t = round(t + 0.002, 6)
+        st = core.update(st, t)
+    st = core.update(st, t, step_update=[-0.08, -0.14, 0.6])
+    f_fix = st.schedule.landing_pos[4]
+    df_fix = f_fix - core.reference_landing(st, 4)
+    assert np.linalg.norm(df_fix) > 0.05
+    end5 = core.nominal.ssp_start_time(5) + 0.6
+    free_geom = tocabi_support_geometry()
+    assert not free_geom.pin_landing_in_window  # the paper's behaviour is the default
+    pinned_geom = dataclasses.replace(free_geom, pin_landing_in_window=True)
+    for t0 in (end5 - 0.3, end5 - 0.05):  # before and inside the window
+        free = core.horizon(st, t0, free_geom, 75, 0.02)
+        np.testing.assert_allclose(free.df_lb[0], [-0.2, -0.12])
+        np.testing.assert_allclose(free.df_ub[0], [0.2, 0.05])
+        np.testing.assert_allclose(free.df_planned[0], df_fix, atol=1e-12)
+        # the samples on landing 1 (SSP 6 support) are bounded about F_ref,1 + dF_1
+        on_landing = free.s_lower[:, 0, 0] * free.s_upper[:, 0, 0] > 0.5
+        assert on_landing.any()
+        lo, _ = free_geom.foot_box(core.reference_landing(st, 4))
+        np.testing.assert_allclose(free.zmp_lb[on_landing], np.tile(lo, (on_landing.sum(), 1)))
+        pinned = core.horizon(st, t0, pinned_geom, 75, 0.02)
+        if t0 < end5 - pinned_geom.freeze_time:
+            np.testing.assert_allclose(pinned.df_lb, free.df_lb)
+            np.testing.assert_allclose(pinned.df_ub, free.df_ub)
+        else:  # pinned at F_fix: the landing bounds sit on the foot that will land
+            np.testing.assert_allclose(pinned.df_lb[0], df_fix, atol=1e-12)
+            np.testing.assert_allclose(pinned.df_ub[0], df_fix, atol=1e-12)
+            np.testing.assert_allclose(pinned.df_lb[1:], free.df_lb[1:])
+            np.testing.assert_allclose(pinned.df_ub[1:], free.df_ub[1:])
+
+
+def test_pin_landing_in_window_must_be_a_bool():
+    geom = dataclasses.replace(tocabi_support_geometry(), pin_landing_in_window=1)
+    with pytest.raises(ValueError, match="geometry.pin_landing_in_window"):
+        geom.validate()
 
 
 def test_leaf_system_phase_clock_and_outputs():
