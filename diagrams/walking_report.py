@@ -6,11 +6,16 @@ the run summary and the plot in the paper's layout (Fig. 3(a) / 4(a)).
 - :func:`measured_feet`: sole-point position and roll/pitch/yaw of each foot from the logged
   plant state (forward kinematics on a private plant).
 - :func:`landings`: for each SSP, where the swing foot came down (measured, in the middle of
-  the following DSP) against the stepping controller's frozen F_des at the end of the SSP.
+  the following DSP, when the log has the plant state) against the stepping controller's
+  frozen F_des at the end of the SSP, with the MPC's dF_1 there.
+- :func:`push_report_lines`, :func:`scaler_report_line`: the printed lines of a push run
+  (landings and dF_1 in x and y; eq. (8)'s window error |F^opt - F_fix|, s and the DSP times).
 - :func:`summarise`: pelvis height and tilt ranges, the largest landing errors, DSP times.
-- :func:`plot_paper_layout`: (1) reference ZMP, desired ZMP P_0, dF_x,1 and CP error in x;
-  (2) foot x trajectories (reference and measured) with the optimised step time T_ssp^opt;
-  (3) the SSP flag, T_dsp in force and the scale s; the push is shaded.
+- :func:`plot_paper_layout`: the paper's Fig. 3(a)/4(a) rows with x (the paper's) and y side
+  by side: (1) reference ZMP, desired ZMP P_0, dF_1 and CP error; (2) F^opt and F_fix with the
+  frozen windows; (3) foot trajectories (reference and measured) with the optimised step time
+  T_ssp^opt; (4) the SSP flag, T_dsp in force and the scale s; the push is shaded. It takes
+  a whole-body or a LIPM log.
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
 
 import models  # noqa: E402
 from systems.gait_phase import LEFT, SUPPORT_SIDE  # noqa: E402
+
+AXES = ("x", "y")  # the plot columns and printed axes
 
 
 def save_log(path: str | Path, log: dict) -> Path:
@@ -76,10 +83,12 @@ def _phase_intervals(log: dict):
 
 
 def landings(log: dict, feet: dict | None = None) -> list[dict]:
-    """Per completed SSP: swing side, planned landing (x, y: the stepping controller's F_des
-    at the end of the SSP), measured sole point and orientation in the middle of the following
-    DSP, and the errors."""
-    feet = feet if feet is not None else measured_feet(log)
+    """Per completed SSP: swing side, end time, planned landing (x, y: the stepping
+    controller's F_des at the end of the SSP, the landing in force) and the MPC's dF_1 there;
+    with measured feet (``feet``, or the plant state of a whole-body log) also the measured
+    sole point and orientation in the middle of the following DSP and the errors."""
+    if feet is None and "plant_state" in log:
+        feet = measured_feet(log)
     t = log["time"]
     rows = []
     for k, _, t1, t2 in _phase_intervals(log):
@@ -88,27 +97,115 @@ def landings(log: dict, feet: dict | None = None) -> list[dict]:
         left_support = log["gait_phase"][i_end, SUPPORT_SIDE] == LEFT
         side = "right" if left_support else "left"  # the swing foot
         plan = log["step_update"][i_end, 0:2]  # F_des of the stepping controller (frozen)
-        meas = feet[side][i]
-        rows.append(
-            {
-                "ssp": k,
-                "side": side,
-                "time": float(t[i]),
-                "planned": plan.copy(),
-                "measured": meas[:2].copy(),
-                "position_error": float(np.linalg.norm(meas[:2] - plan)),
-                "height": float(meas[2]),
-                "orientation_error": float(np.max(np.abs(meas[3:]))),
-            }
-        )
+        row = {
+            "ssp": k,
+            "side": side,
+            "time": float(t[i]),
+            "planned": plan.copy(),
+            "displacement": log["footstep_displacement"][i_end, :2].copy(),
+        }
+        if feet is not None:
+            meas = feet[side][i]
+            row.update(
+                measured=meas[:2].copy(),
+                position_error=float(np.linalg.norm(meas[:2] - plan)),
+                height=float(meas[2]),
+                orientation_error=float(np.max(np.abs(meas[3:]))),
+            )
+        rows.append(row)
     return rows
+
+
+def push_force(log: dict):
+    """(samples, 3) push force [N] of a whole-body ("push_force") or LIPM ("force") log, or
+    None."""
+    for key in ("push_force", "force"):
+        if key in log:
+            return log[key]
+    return None
 
 
 def push_window(log: dict):
     """(start, end) [s] of the push in the log, or None."""
-    f = np.linalg.norm(log["push_force"], axis=1)
-    on = np.flatnonzero(f > 1e-9)
+    force = push_force(log)
+    if force is None:
+        return None
+    on = np.flatnonzero(np.linalg.norm(force, axis=1) > 1e-9)
     return None if len(on) == 0 else (float(log["time"][on[0]]), float(log["time"][on[-1]]))
+
+
+def reference_feet(log: dict) -> dict[str, np.ndarray]:
+    """{'left', 'right'}: (samples, 2) reference sole point x, y [m]: the swing-foot poses of a
+    whole-body log, or the pattern generator's feet (``foot_positions``) of a LIPM log."""
+    if "left_foot_pose" in log:
+        return {side: log[f"{side}_foot_pose"][:, :2] for side in ("left", "right")}
+    feet = log["foot_positions"]
+    return {"left": feet[:, 0:2], "right": feet[:, 2:4]}
+
+
+def in_frozen_window(log: dict) -> np.ndarray:
+    """(samples,) True where the stepping controller holds F_fix, T_fix: the window
+    [T_fix, T_ssp] of an SSP (``stepping_status`` bit 2), where eq. (8) counts F^opt - F_fix."""
+    frozen = (np.rint(log["stepping_status"][:, 0]).astype(int) & 2) > 0
+    return frozen & (log["gait_phase"][:, 0] > 0.5)
+
+
+def window_step_error(log: dict, t_from: float = -np.inf) -> np.ndarray:
+    """(2,) largest |F^opt - F_fix| [m] per axis (x, y) inside the frozen windows from
+    ``t_from`` on: the input of eq. (8); zeros when no window was logged."""
+    rows = in_frozen_window(log) & (log["time"] >= t_from)
+    if not rows.any():
+        return np.zeros(2)
+    err = np.abs(log["optimal_step"][rows, :2] - log["step_update"][rows, :2])
+    return err.max(axis=0)
+
+
+def walked_dsp_times(log: dict, t_from: float = -np.inf) -> list[tuple[int, float]]:
+    """[(k, duration [s])] of every DSP walked between SSP k and SSP k + 1 that ended after
+    ``t_from`` (from the SSP flag; the initial DSP and the one after the last SSP excluded)."""
+    intervals = _phase_intervals(log)
+    return [
+        (k, t2 - t1)
+        for (k, _, t1, t2), nxt in zip(intervals, intervals[1:], strict=False)
+        if t2 >= t_from and nxt[0] == k + 1
+    ]
+
+
+def push_report_lines(log: dict, rows: list[dict], t_push: float, n_steps: int = 3) -> list[str]:
+    """Printed lines of a push run: the first ``n_steps`` landings after ``t_push`` (x and y:
+    measured when the row has it, else the landing in force F_des) with the MPC's dF_1 at the
+    end of that SSP, and the range of dF_1 (x and y) after the push."""
+    out = []
+    for r in [r for r in rows if r["time"] > t_push][:n_steps]:
+        where = r.get("measured", r["planned"])
+        d = r["displacement"]
+        out.append(
+            f"  SSP {r['ssp']} {r['side']} foot landed at x = {where[0]:+.3f} m, "
+            f"y = {where[1]:+.3f} m; dF_1 at the end of the SSP x = {d[0]:+.3f} m, "
+            f"y = {d[1]:+.3f} m"
+        )
+    after = log["time"] >= t_push
+    if after.any():
+        df = log["footstep_displacement"][after, :2]
+        lo, hi = df.min(axis=0), df.max(axis=0)
+        out.append(
+            f"  dF_1 after the push: x {lo[0]:+.3f}..{hi[0]:+.3f} m, y {lo[1]:+.3f}..{hi[1]:+.3f} m"
+        )
+    return out
+
+
+def scaler_report_line(log: dict, t_push: float, nominal_dsp_time: float) -> str:
+    """One line on eq. (8) after ``t_push``: max |F^opt - F_fix| in the frozen windows (x, y),
+    the largest s, the shortest T_dsp^opt commanded and the shortest DSP walked."""
+    err = window_step_error(log, t_push)
+    after = log["time"] >= t_push
+    walked = [d for _, d in walked_dsp_times(log, t_push)]
+    return (
+        f"  window |F_opt - F_fix| x = {err[0]:.3f} m, y = {err[1]:.3f} m; largest s "
+        f"{log['dsp_scale'][after, 0].max():.2f}; shortest T_dsp commanded "
+        f"{log['dsp_time'][after, 0].min():.3f} s, walked "
+        f"{min(walked) if walked else float('nan'):.3f} s (nominal {nominal_dsp_time:g} s)"
+    )
 
 
 def summarise(log: dict, feet: dict | None = None) -> dict:
@@ -134,31 +231,85 @@ def summarise(log: dict, feet: dict | None = None) -> dict:
 
 
 def plot_paper_layout(log: dict, path: str | Path, *, title: str = "", feet=None, window=None):
-    """The paper's Fig. 3(a)/4(a) layout (x direction), written to ``path`` (PNG)."""
-    feet = feet if feet is not None else measured_feet(log)
+    """The paper's Fig. 3(a)/4(a) layout, written to ``path`` (PNG): x in the left column (the
+    paper's), y in the right one. Rows: (1) reference ZMP, desired ZMP P_0 (and the measured
+    ZMP), dF_1 of eq. (6) and the CP error; (2) F^opt and F_fix, the input of eq. (8), with the
+    frozen windows shaded; (3) foot positions (reference; measured when ``feet`` is given or
+    the log holds the plant state) with T_ssp^opt and the frozen T_ssp; (4) across both
+    columns the SSP flag, T_dsp^opt and the scale s. The push is shaded red.
+
+    Works on a whole-body log (``diagrams.walking.LOGGED``) and on a LIPM log
+    (``diagrams.lipm_walking.LIPM_LOGGED``)."""
+    if feet is None and "plant_state" in log:
+        feet = measured_feet(log)
     t = log["time"]
-    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(9, 9), height_ratios=[3, 3, 1.6])
-    a = ax[0]
-    a.plot(t, log["zmp_reference"][:, 0], "k--", label="reference ZMP $p^{ref}_x$")
-    a.plot(t, log["desired_zmp"][:, 0], "tab:green", label="desired ZMP $p_x$ (MPC $P_0$)")
-    a.plot(t, log["zmp"][:, 0], color="tab:olive", lw=0.6, alpha=0.7, label="measured ZMP")
-    a.plot(t, log["footstep_displacement"][:, 0], "tab:purple", label=r"$\Delta F_{x,1}$")
-    err = log["capture_point"][:, 0] - log["cp_reference"][:, 0]
-    a.plot(t, err, "tab:red", label=r"CP error $\xi_{err,x}$")
-    a.set_ylabel("x [m]")
-    a.legend(loc="lower left", fontsize=8, ncol=2)
-    a = ax[1]
-    for side, colour in (("left", "tab:blue"), ("right", "tab:orange")):
-        a.plot(t, log[f"{side}_foot_pose"][:, 0], color=colour, label=f"{side} foot x (reference)")
-        a.plot(t, feet[side][:, 0], color=colour, ls=":", label=f"{side} foot x (measured)")
-    a.set_ylabel("foot x [m]")
-    a.legend(loc="lower left", fontsize=8)
-    b = a.twinx()
-    b.plot(t, log["optimal_step"][:, 2], "tab:gray", lw=0.8, label=r"$T^{opt}_{ssp}$")
-    b.plot(t, log["step_update"][:, 2], "k", lw=0.8, ls="--", label=r"$T_{ssp}$ (frozen)")
-    b.set_ylabel("step time [s]")
-    b.legend(loc="lower right", fontsize=8)
-    a = ax[2]
+    fig = plt.figure(figsize=(15, 12))
+    grid = fig.add_gridspec(4, 2, height_ratios=[3, 2.2, 3, 1.6])
+    top = fig.add_subplot(grid[0, 0])
+    ax = [[top, fig.add_subplot(grid[0, 1], sharex=top)]]
+    for row in (1, 2):
+        ax.append([fig.add_subplot(grid[row, c], sharex=top) for c in range(2)])
+    bottom = fig.add_subplot(grid[3, :], sharex=top)
+    ref_feet = reference_feet(log)
+    window_rows = in_frozen_window(log)
+    for c, name in enumerate(AXES):
+        a = ax[0][c]
+        a.plot(t, log["zmp_reference"][:, c], "k--", label=f"reference ZMP $p^{{ref}}_{name}$")
+        a.plot(
+            t, log["desired_zmp"][:, c], "tab:green", label=f"desired ZMP $p_{name}$ (MPC $P_0$)"
+        )
+        if "zmp" in log:
+            a.plot(t, log["zmp"][:, c], color="tab:olive", lw=0.6, alpha=0.7, label="ZMP (plant)")
+        a.plot(
+            t, log["footstep_displacement"][:, c], "tab:purple", label=f"$\\Delta F_{{{name},1}}$"
+        )
+        err = log["capture_point"][:, c] - log["cp_reference"][:, c]
+        a.plot(t, err, "tab:red", label=f"CP error $\\xi_{{err,{name}}}$")
+        a.set_ylabel(f"{name} [m]")
+        a.legend(loc="lower left", fontsize=7, ncol=2)
+        a = ax[1][c]
+        a.plot(t, log["optimal_step"][:, c], "gold", lw=2.4, label=f"$F^{{opt}}_{name}$")
+        a.plot(
+            t,
+            log["step_update"][:, c],
+            "tab:red",
+            lw=0.9,
+            ls="--",
+            label=f"$F^{{opt}}_{{{name},fix}}$",
+        )
+        lo, hi = a.get_ylim()
+        a.fill_between(
+            t,
+            lo,
+            hi,
+            where=window_rows,
+            color="pink",
+            alpha=0.5,
+            step="post",
+            label="frozen window",
+        )
+        a.set_ylim(lo, hi)
+        a.set_ylabel(f"step {name} [m]")
+        a.legend(loc="lower left", fontsize=7, ncol=3)
+        a = ax[2][c]
+        for side, colour in (("left", "tab:blue"), ("right", "tab:orange")):
+            a.plot(t, ref_feet[side][:, c], color=colour, label=f"{side} foot {name} (reference)")
+            if feet is not None:
+                a.plot(
+                    t,
+                    feet[side][:, c],
+                    color=colour,
+                    ls=":",
+                    label=f"{side} foot {name} (measured)",
+                )
+        a.set_ylabel(f"foot {name} [m]")
+        a.legend(loc="lower left", fontsize=7)
+        b = a.twinx()
+        b.plot(t, log["optimal_step"][:, 2], "tab:gray", lw=0.8, label=r"$T^{opt}_{ssp}$")
+        b.plot(t, log["step_update"][:, 2], "k", lw=0.8, ls="--", label=r"$T_{ssp}$ (frozen)")
+        b.set_ylabel("step time [s]")
+        b.legend(loc="lower right", fontsize=7)
+    a = bottom
     a.fill_between(t, 0, log["gait_phase"][:, 0] * 0.3, step="post", alpha=0.25, label="SSP flag")
     a.plot(t, log["dsp_time"][:, 0], "tab:brown", label=r"$T^{opt}_{dsp}$ [s]")
     a.plot(t, log["dsp_scale"][:, 0], "tab:cyan", label="scale s")
@@ -166,17 +317,17 @@ def plot_paper_layout(log: dict, path: str | Path, *, title: str = "", feet=None
     a.set_xlabel("time [s]")
     a.legend(loc="upper left", fontsize=8, ncol=3)
     push = push_window(log)
-    for a in ax:
+    for a in [*ax[0], *ax[1], *ax[2], bottom]:
         a.grid(True, alpha=0.4)
         if push is not None:
             a.axvspan(*push, color="tab:red", alpha=0.12)
     if window is not None:
-        ax[0].set_xlim(*window)
-    ax[0].set_title(title)
+        top.set_xlim(*window)
+    fig.suptitle(title)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 

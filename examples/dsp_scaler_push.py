@@ -4,8 +4,11 @@ with and without the DSP scaler (eq. 8).
     python examples/dsp_scaler_push.py [--scenario path.yaml] [--scenario-text YAML]
                                        [--out dir] [--force N]
 
-For each run writes <out>/dsp_scaler_push_{with,without}_scaler.{html,png,npz} and prints the
-shortest T_dsp used after the push and whether the robot stayed up.
+For each run writes <out>/dsp_scaler_push_{with,without}_scaler.{html,png,npz} (the PNG in the
+paper's layout, x and y side by side) and prints whether the robot stayed up, the landings
+after the push (measured x, y) with the MPC's dF_1 (x, y), the range of dF_1, and for eq. (8)
+the largest |F_opt - F_fix| in the frozen window (x, y), the largest s and the shortest
+T_dsp commanded and walked.
 """
 
 import argparse
@@ -13,7 +16,7 @@ import copy
 from pathlib import Path
 
 from diagrams.methods import Proposed, ProposedDsp
-from diagrams.walking_report import run_walking
+from diagrams.walking_report import push_report_lines, run_walking, scaler_report_line
 from diagrams.walking_scenario import load_walking_scenario
 
 DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "dsp_scaler_push.yaml"
@@ -46,13 +49,10 @@ def main(argv=None) -> int:
         for path in paths.values():
             if path is not None:
                 print(f"wrote {path}")
-        after = log["time"] >= push.start_time
-        t_dsp = float(log["dsp_time"][after, 0].min()) if after.any() else float("nan")
-        print(
-            f"DSP scaler {'on ' if enabled else 'off'}: shortest T_dsp after the push "
-            f"{t_dsp:.3f} s (nominal {base.gait.t_dsp:g} s, largest s "
-            f"{summary['max_dsp_scale']:.2f}); {outcome}"
-        )
+        print(f"DSP scaler {'on ' if enabled else 'off'}: {outcome}")
+        for line in push_report_lines(log, summary["landings"], push.start_time):
+            print(line)
+        print(scaler_report_line(log, push.start_time, base.gait.t_dsp))
     return 0
 
 

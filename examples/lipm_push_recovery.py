@@ -2,8 +2,11 @@
 
 Fig. 3(a): 225 N in -x for 0.2 s at 70 % of SSP 5 (left support) left, proposed CP-MPC and
 stepping controller without the DSP scaler. Fig. 4(a): the same push at 30 % left, with and
-without the DSP scaler. Writes <out>/lipm_fig3a.png and <out>/lipm_fig4a.png and prints, per
-run, survived/fell and the shortest DSP.
+without the DSP scaler. Writes <out>/lipm_fig3a.png, <out>/lipm_fig4a.png (with the scaler)
+and <out>/lipm_fig4a_without_scaler.png in the paper's layout, x and y side by side
+(``diagrams.walking_report.plot_paper_layout``), and prints, per run, survived/fell, the
+landings after the push (x, y) with the MPC's dF_1 (x, y), the range of dF_1, and for eq. (8)
+the largest |F_opt - F_fix| in the frozen window, the largest s and the shortest DSP.
 
     .venv/bin/python examples/lipm_push_recovery.py                  # both figures
     .venv/bin/python examples/lipm_push_recovery.py --figure 4a --scenario my_4a.yaml --out o
@@ -15,14 +18,14 @@ import logging
 import sys
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from diagrams.lipm_walking import load_lipm_scenario, simulate_lipm  # noqa: E402
-from diagrams.methods import Proposed  # noqa: E402
+from diagrams.lipm_walking import load_lipm_scenario, simulate_lipm
+from diagrams.methods import Proposed
+from diagrams.walking_report import (
+    landings,
+    plot_paper_layout,
+    push_report_lines,
+    scaler_report_line,
+)
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE.parent / "out"
@@ -32,40 +35,15 @@ SCENARIOS = {  # figure -> default LIPM scenario
 }
 
 
-def shortest_dsp(log) -> float:
-    """Shortest DSP actually walked between two SSPs [s] (from the SSP flag)."""
-    t, ssp = log["time"], log["gait_phase"][:, 0] > 0.5
-    k = log["gait_phase"][:, 1]
-    falls = np.nonzero(ssp[:-1] & ~ssp[1:])[0]
-    rises = np.nonzero(~ssp[:-1] & ssp[1:])[0]
-    gaps = [t[r] - t[f] for f in falls for r in rises[rises > f][:1] if k[r + 1] > 1]
-    return float(min(gaps)) if gaps else float("nan")
-
-
-def report(name, result):
+def report(name, result, push, nominal_dsp_time):
+    """Print survived/fell, the landings after the push (x, y) with dF_1 (x, y), and eq. (8)'s
+    window error, s and DSP times."""
     state = "survived" if result.survived else f"FELL at {result.fall_time:.2f} s"
-    print(
-        f"{name:32s} {state:18s} shortest DSP {shortest_dsp(result.log):.3f} s, "
-        f"max |dF_x,1| {np.abs(result.log['footstep_displacement'][:, 0]).max():.3f} m"
-    )
-
-
-def feet_axes(ax, log, push_window):
-    t = log["time"]
-    ax.plot(t, log["foot_positions"][:, 0], label="left foot x (target)")
-    ax.plot(t, log["foot_positions"][:, 2], label="right foot x (target)")
-    ax.set_ylabel("foot x [m]")
-    ax.axvspan(*push_window, color="red", alpha=0.15, label="push")
-    ax2 = ax.twinx()
-    ax2.plot(t, log["step_update"][:, 2], "k--", lw=1, label="T_ssp opt")
-    ax2.set_ylabel("T_ssp [s]")
-    ax.legend(loc="lower left", fontsize=7)
-    ax2.legend(loc="lower right", fontsize=7)
-
-
-def push_window(push):
-    """(start, end) [s] of the push, or an empty span at t = 0 without a push."""
-    return (0.0, 0.0) if push is None else (push.start_time, push.start_time + push.duration)
+    print(f"{name}: {state}")
+    t_push = push.start_time if push is not None else 0.0
+    for line in push_report_lines(result.log, landings(result.log), t_push):
+        print(line)
+    print(scaler_report_line(result.log, t_push, nominal_dsp_time))
 
 
 def push_text(push) -> str:
@@ -74,54 +52,12 @@ def push_text(push) -> str:
     return f"{push.magnitude:g} N at {push.direction_deg:g} deg for {push.duration:g} s"
 
 
-def plot_fig3a(result, push, path):
-    log, t = result.log, result.log["time"]
-    win = push_window(push)
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
-    ax.plot(t, log["zmp_reference"][:, 0], label="p_x ref")
-    ax.plot(t, log["desired_zmp"][:, 0], label="p_x desired (P_0)")
-    ax.plot(t, log["footstep_displacement"][:, 0], label="dF_x,1")
-    ax.plot(t, log["capture_point"][:, 0] - log["cp_reference"][:, 0], label="CP error x")
-    ax.axvspan(*win, color="red", alpha=0.15)
-    ax.set_ylabel("x [m]")
-    ax.legend(fontsize=7, ncol=4)
-    ax.set_title(f"LIPM, Fig. 3(a): {push_text(push)} (no DSP scaler)")
-    feet_axes(bx, log, win)
-    bx.set_xlabel("time [s]")
-    bx.set_xlim(4.5, 10.0)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def plot_fig4a(with_dsp, without_dsp, push, path):
-    win = push_window(push)
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
-    log, t = with_dsp.log, with_dsp.log["time"]
-    ax = axes[0]
-    ax.plot(t, log["optimal_step"][:, 0], label="F_x opt")
-    ax.plot(t, log["step_update"][:, 0], label="F_x fix (step_update)")
-    ax.plot(t, log["dsp_scale"][:, 0], label="scale s")
-    ax.axvspan(*win, color="red", alpha=0.15)
-    ax.legend(fontsize=7, ncol=3)
-    ax.set_title(f"LIPM, Fig. 4(a): {push_text(push)}, with the DSP scaler")
-    bx = axes[1]
-    bx.plot(t, log["gait_phase"][:, 0], label="SSP flag (with scaler)")
-    bx.plot(t, log["dsp_time"][:, 0], label="T_dsp (with scaler)")
-    bx.plot(
-        without_dsp.log["time"],
-        without_dsp.log["gait_phase"][:, 0] * 0.9,
-        ":",
-        label="SSP flag x0.9 (without)",
+def plot(result, push, path, title):
+    """The paper's layout (``diagrams.walking_report.plot_paper_layout``) from 4.5 s to 10 s."""
+    state = "survived" if result.survived else f"fell at {result.fall_time:.2f} s"
+    plot_paper_layout(
+        result.log, path, title=f"LIPM, {title}: {push_text(push)}; {state}", window=(4.5, 10.0)
     )
-    bx.set_ylabel("flag / T_dsp [s]")
-    bx.legend(fontsize=7, ncol=3)
-    feet_axes(axes[2], log, win)
-    axes[2].set_xlabel("time [s]")
-    axes[2].set_xlim(4.5, 10.0)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def first_push(scenario):
@@ -166,18 +102,20 @@ def main(argv=None) -> int:
     if "3a" in scenarios:
         fig3 = scenarios["3a"]
         r3 = simulate_lipm(fig3)
-        report("Fig. 3(a) 70 % left, no scaler", r3)
+        report("Fig. 3(a) 70 % left, no scaler", r3, first_push(fig3), fig3.gait.t_dsp)
         written.append(args.out / "lipm_fig3a.png")
-        plot_fig3a(r3, first_push(fig3), written[-1])
+        plot(r3, first_push(fig3), written[-1], "Fig. 3(a), no DSP scaler")
     if "4a" in scenarios:
         fig4 = scenarios["4a"]
+        push = first_push(fig4)
         r4 = simulate_lipm(fig4)
-        report("Fig. 4(a) 30 % left, scaler on", r4)
-        off = dataclasses.replace(fig4, method=Proposed())
-        r4off = simulate_lipm(off)
-        report("Fig. 4(a) 30 % left, scaler off", r4off)
+        report("Fig. 4(a) 30 % left, scaler on", r4, push, fig4.gait.t_dsp)
         written.append(args.out / "lipm_fig4a.png")
-        plot_fig4a(r4, r4off, first_push(fig4), written[-1])
+        plot(r4, push, written[-1], "Fig. 4(a), with the DSP scaler")
+        r4off = simulate_lipm(dataclasses.replace(fig4, method=Proposed()))
+        report("Fig. 4(a) 30 % left, scaler off", r4off, push, fig4.gait.t_dsp)
+        written.append(args.out / "lipm_fig4a_without_scaler.png")
+        plot(r4off, push, written[-1], "Fig. 4(a), without the DSP scaler")
     print("wrote " + " and ".join(str(w) for w in written))
     return 0
 

@@ -5,9 +5,11 @@
                                      [--out dir] [--force N] [--no-stepping]
 
 Writes <out>/push_recovery.html (Meshcat recording with the CoM, measured CP, desired and
-measured ZMP, planned and adjusted footsteps and the push arrow), .png (reference ZMP, desired
-ZMP, dF_x,1 and CP error; foot x with the optimised step time; SSP flag and T_dsp) and .npz
-(every logged signal), and prints whether the robot stayed up. --no-stepping runs the floor
+measured ZMP, planned and adjusted footsteps and the push arrow), .png (the paper's layout, x and
+y side by side: reference ZMP, desired ZMP, dF_1 and CP error; F_opt and F_fix; feet with the
+optimised step time; SSP flag, T_dsp and s) and .npz (every logged signal), and prints whether
+the robot stayed up, the first landings after the push (measured x, y) with the MPC's dF_1
+(x, y) and the range of dF_1 after the push. --no-stepping runs the floor
 of the comparison: fixed footsteps, the MPC's ZMP only (the same as --scenario-text
 'method: no_stepping'); --scenario-text changes any field of the scenario. A scenario with
 ``pushes: []`` walks without a push (and says so); --force then has nothing to scale and is
@@ -18,7 +20,7 @@ import argparse
 from pathlib import Path
 
 from diagrams.methods import NoStepping
-from diagrams.walking_report import run_walking
+from diagrams.walking_report import push_report_lines, run_walking
 from diagrams.walking_scenario import load_walking_scenario
 
 DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "push_recovery.yaml"
@@ -52,7 +54,7 @@ def main(argv=None) -> int:
         print(f"{args.scenario}: no push (pushes: []): walking in place without one")
     push = pushes[0] if pushes else None
     window = None if push is None else (push.start_time - 1.5, push.start_time + 3.5)
-    outcome, _, summary, paths = run_walking(scenario, window=window)
+    outcome, log, summary, paths = run_walking(scenario, window=window)
     for path in paths.values():
         if path is not None:
             print(f"wrote {path}")
@@ -63,9 +65,8 @@ def main(argv=None) -> int:
         f"push {push.magnitude:g} N at {push.direction_deg:g} deg for {push.duration:g} s "
         f"({push.impulse():g} N s) from t = {push.start_time:.2f} s: {outcome}"
     )
-    steps = [r for r in summary["landings"] if r["time"] > push.start_time][:3]
-    for r in steps:
-        print(f"  SSP {r['ssp']} {r['side']} foot landed at x = {r['measured'][0]:+.3f} m")
+    for line in push_report_lines(log, summary["landings"], push.start_time):
+        print(line)
     return 0 if outcome.survived else 1
 
 
