@@ -230,6 +230,17 @@ def summarise(log: dict, feet: dict | None = None) -> dict:
     }
 
 
+MIN_SPAN = 0.02  # smallest y-axis span of a position panel [m]: round-off is not drawn as motion
+
+
+def _at_least(a, span: float = MIN_SPAN) -> None:
+    """Widen the y range of axes ``a`` to ``span`` about its centre when it is narrower."""
+    lo, hi = a.get_ylim()
+    if hi - lo < span:
+        mid = 0.5 * (lo + hi)
+        a.set_ylim(mid - 0.5 * span, mid + 0.5 * span)
+
+
 def plot_paper_layout(log: dict, path: str | Path, *, title: str = "", feet=None, window=None):
     """The paper's Fig. 3(a)/4(a) layout, written to ``path`` (PNG): x in the left column (the
     paper's), y in the right one. Rows: (1) reference ZMP, desired ZMP P_0 (and the measured
@@ -266,6 +277,7 @@ def plot_paper_layout(log: dict, path: str | Path, *, title: str = "", feet=None
         err = log["capture_point"][:, c] - log["cp_reference"][:, c]
         a.plot(t, err, "tab:red", label=f"CP error $\\xi_{{err,{name}}}$")
         a.set_ylabel(f"{name} [m]")
+        _at_least(a)
         a.legend(loc="lower left", fontsize=7, ncol=2)
         a = ax[1][c]
         a.plot(t, log["optimal_step"][:, c], "gold", lw=2.4, label=f"$F^{{opt}}_{name}$")
@@ -277,6 +289,7 @@ def plot_paper_layout(log: dict, path: str | Path, *, title: str = "", feet=None
             ls="--",
             label=f"$F^{{opt}}_{{{name},fix}}$",
         )
+        _at_least(a)
         lo, hi = a.get_ylim()
         a.fill_between(
             t,
@@ -291,6 +304,11 @@ def plot_paper_layout(log: dict, path: str | Path, *, title: str = "", feet=None
         a.set_ylim(lo, hi)
         a.set_ylabel(f"step {name} [m]")
         a.legend(loc="lower left", fontsize=7, ncol=3)
+        b = a.twinx()  # eq. (8)'s input, only where it is counted
+        gap = np.abs(log["optimal_step"][:, c] - log["step_update"][:, c])
+        b.plot(t, np.where(window_rows, gap, np.nan), "tab:purple", lw=1.2)
+        b.set_ylim(0.0, max(0.02, 1.1 * float(np.nanmax(np.where(window_rows, gap, 0.0)))))
+        b.set_ylabel(f"$|F^{{opt}}_{name} - F^{{opt}}_{{{name},fix}}|$ [m]", color="tab:purple")
         a = ax[2][c]
         for side, colour in (("left", "tab:blue"), ("right", "tab:orange")):
             a.plot(t, ref_feet[side][:, c], color=colour, label=f"{side} foot {name} (reference)")
@@ -303,6 +321,7 @@ def plot_paper_layout(log: dict, path: str | Path, *, title: str = "", feet=None
                     label=f"{side} foot {name} (measured)",
                 )
         a.set_ylabel(f"foot {name} [m]")
+        _at_least(a)
         a.legend(loc="lower left", fontsize=7)
         b = a.twinx()
         b.plot(t, log["optimal_step"][:, 2], "tab:gray", lw=0.8, label=r"$T^{opt}_{ssp}$")
