@@ -308,7 +308,7 @@ def plot_paper_layout(log: dict, path: str | Path, *, title: str = "", feet=None
         gap = np.abs(log["optimal_step"][:, c] - log["step_update"][:, c])
         b.plot(t, np.where(window_rows, gap, np.nan), "tab:purple", lw=1.2)
         b.set_ylim(0.0, max(0.02, 1.1 * float(np.nanmax(np.where(window_rows, gap, 0.0)))))
-        b.set_ylabel(f"$|F^{{opt}}_{name} - F^{{opt}}_{{{name},fix}}|$ [m]", color="tab:purple")
+        b.set_ylabel("$|F^{opt} - F_{fix}|$ [m]", color="tab:purple", fontsize=8)
         a = ax[2][c]
         for side, colour in (("left", "tab:blue"), ("right", "tab:orange")):
             a.plot(t, ref_feet[side][:, c], color=colour, label=f"{side} foot {name} (reference)")

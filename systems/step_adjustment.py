@@ -16,8 +16,10 @@ with the weights, see ``diagrams/methods.py``):
 
 Freezing: once t >= T_des - t_freeze in an SSP the step location and time are frozen
 (F_fix, T_fix) and held on ``step_update`` until the SSP ends; the QP keeps running and
-``optimal_step`` reports it, with the time pinned to T_fix (the time that will happen), so that
-F_opt - F_fix is the extra displacement the DSP scaler (eq. (8)) reacts to. In a DSP (eq. (3)
+``optimal_step`` reports it, with the time pinned to T_fix (the time that will happen) and
+F_nom = F_ref,1 + dF_1 still following the MPC's dF_1 (free in the window by default, see
+``systems/mpc_horizon.py``), so that F_opt - F_fix is the extra displacement the DSP scaler
+(eq. (8)) reacts to. In a DSP (eq. (3)
 assumes the ZMP on F0 since the SSP began, which does not hold yet) no QP is solved: both
 outputs give the nominal (F_nom, T_nom, b_nom) of the upcoming SSP.
 """

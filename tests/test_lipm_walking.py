@@ -63,3 +63,36 @@ def test_scenario_yaml_rejects_bad_values(tmp_path):
     bad.write_text("mpc:\n  w_step: 0.0\n")
     with pytest.raises(ValueError, match="mpc.w_step"):
         load_lipm_scenario(str(bad))
+
+
+def _dsp_after_ssp(log, k):
+    """(T_dsp^opt latched for the DSP after SSP k [s], s then, largest |F_opt - F_fix| in SSP
+    k's frozen window (x, y) [m])."""
+    from diagrams.walking_report import in_frozen_window
+
+    t, phase = log["time"], log["gait_phase"]
+    window = in_frozen_window(log) & (phase[:, 1] == k)
+    assert window.any()
+    dsp = (t > t[window][-1]) & (phase[:, 0] < 0.5) & (phase[:, 1] == k)
+    err = np.abs(log["optimal_step"][window, :2] - log["step_update"][window, :2]).max(axis=0)
+    return log["dsp_time"][dsp, 0].min(), log["dsp_scale"][dsp, 0].max(), err
+
+
+@pytest.mark.slow
+def test_fig4a_free_window_lets_the_scaler_act_more_than_the_pinned_landing(caplog):
+    """Sec. V-B: in the frozen window F^opt keeps following the MPC's dF_1 (free by default),
+    so the error of eq. (8) grows and the next DSP is shorter than with dF_1 pinned to F_fix."""
+    caplog.set_level(logging.ERROR, logger="systems")
+    runs = {}
+    for pin in (False, True):
+        scenario = load_lipm_scenario(
+            str(SCENARIOS / "lipm_fig4a.yaml"),
+            overrides=f"geometry: {{pin_landing_in_window: {str(pin).lower()}}}",
+        )
+        scenario.duration = 6.5  # SSP 5 ends at 6.32 s; its DSP has begun
+        runs[pin] = _dsp_after_ssp(simulate_lipm(scenario).log, 5)
+    (t_free, s_free, e_free), (t_pin, s_pin, e_pin) = runs[False], runs[True]
+    assert e_free[0] > e_pin[0] + 0.003  # F_opt moves further from F_fix along the push
+    assert s_free > s_pin + 0.08  # measured: 0.35 free, 0.19 pinned
+    assert t_free < t_pin - 0.025  # measured: 0.195 s free, 0.244 s pinned (nominal 0.3 s)
+    assert t_free == pytest.approx(0.3 * (1.0 - s_free), abs=1e-9)  # T_dsp^opt = T_dsp (1 - s)
