@@ -6,8 +6,9 @@
 Runs the LIPM walk of ``--scenario`` (default the Fig. 3(a) push,
 examples/scenarios/lipm_fig3a.yaml), records the inputs of every CP-MPC solve (the horizon, the
 measured CP xi_0, the ZMP applied over the previous sample p_{-1}) and the controller's answer
-(P, dF, solve times per axis), re-solves each problem with Clarabel and prints one markdown
-table row: max and p99 |P_0 - Clarabel| and max |dF_1 - Clarabel| over the solves from the push
+(P, dF, solve times per axis, fallback, active-set second attempts), re-solves each problem
+with Clarabel and prints one markdown table row: the fallbacks and second attempts over all
+solves, max and p99 |P_0 - Clarabel| and max |dF_1 - Clarabel| over the solves from the push
 on, and the median and p99 solve time per axis (thread CPU and wall) over all solves; the line
 above it gives the largest difference anywhere in P and dF.
 
@@ -48,6 +49,7 @@ class Problem:
     zmp: np.ndarray  # (N, 2) the controller's P [m]
     df: np.ndarray  # (m, 2) the controller's dF [m]
     status: float  # 0 solved, 1 fallback [-]
+    second_attempt: np.ndarray  # (2,) 1 where the active-set second attempt solved the axis [-]
     solve_time: np.ndarray  # (2,) wall time per axis [s]
     solve_cpu_time: np.ndarray  # (2,) thread CPU time per axis [s]
 
@@ -70,6 +72,7 @@ def record_problems(scenario) -> tuple[list[Problem], object]:
                 zmp=plan.zmp.copy(),
                 df=plan.df.copy(),
                 status=plan.status,
+                second_attempt=plan.second_attempt.copy(),
                 solve_time=plan.solve_time.copy(),
                 solve_cpu_time=plan.solve_cpu_time.copy(),
             )
@@ -183,6 +186,7 @@ class Accuracy:
     df_max: float  # max |dF - Clarabel| over all footsteps [m]
     over_1mm: int  # axis solves with P or dF more than 1 mm off [-]
     fallbacks: int  # solves that fell back [-]
+    second_attempts: int  # axis solves by the active-set second attempt [-]
 
 
 def accuracy(problems: list[Problem], params: CpMpcParams, com_height: float) -> Accuracy:
@@ -205,6 +209,7 @@ def accuracy(problems: list[Problem], params: CpMpcParams, com_height: float) ->
         df_max=float(np.max(d_df)),
         over_1mm=over,
         fallbacks=sum(pr.status > 0.5 for pr in problems),
+        second_attempts=int(sum(pr.second_attempt.sum() for pr in problems)),
     )
 
 
@@ -221,23 +226,28 @@ def main(argv=None):
     acc = accuracy(after, scenario.mpc, scenario.lipm.com_height)
     cpu = np.array([pr.solve_cpu_time for pr in problems]) * 1e3
     wall = np.array([pr.solve_time for pr in problems]) * 1e3
+    fallbacks = sum(pr.status > 0.5 for pr in problems)
+    seconds = int(sum(pr.second_attempt.sum() for pr in problems))
     print(
         f"{len(problems)} solves, {acc.solves} from the push at {t_push:.2f} s; "
-        f"survived={result.survived}, {acc.fallbacks} fallbacks, {acc.over_1mm} axis solves "
+        f"survived={result.survived}, {fallbacks} fallbacks ({acc.fallbacks} from the push), "
+        f"{seconds} axis solves by the active-set second attempt; {acc.over_1mm} axis solves "
         f"more than 1 mm off; max |P - Clarabel| {acc.p_max * 1e3:.3f} mm, "
         f"max |dF - Clarabel| {acc.df_max * 1e3:.3f} mm"
     )
     print(
-        "| max / p99 abs(P_0 - Clarabel) [mm] | max abs(dF_1 - Clarabel) [mm] "
-        "| CPU median / p99 x, y [ms] | wall median / p99 x, y [ms] |"
+        "| fallbacks | second attempts | max / p99 abs(P_0 - Clarabel) [mm] "
+        "| max abs(dF_1 - Clarabel) [mm] | CPU median / p99 x, y [ms] "
+        "| wall median / p99 x, y [ms] |"
     )
-    print("|---|---|---|---|")
+    print("|---|---|---|---|---|---|")
 
     def ms(t):
         med, p99 = np.median(t, axis=0), np.percentile(t, 99, axis=0)
         return f"{med[0]:.2f} / {p99[0]:.2f}, {med[1]:.2f} / {p99[1]:.2f}"
 
     print(
+        f"| {fallbacks} | {seconds} "
         f"| {acc.p0_max * 1e3:.3f} / {acc.p0_p99 * 1e3:.3f} | {acc.df1_max * 1e3:.3f} "
         f"| {ms(cpu)} | {ms(wall)} |"
     )

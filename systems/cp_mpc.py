@@ -25,6 +25,15 @@ banded and well conditioned, and the ZMP rows become [L, -S_f] with bounds less 
 (``program_hessian``, ``program_cost``, ``zmp_map``). The programs are built once (fixed N
 and m_max); each solve updates the linear cost, the ZMP rows and the bounds, and runs OSQP
 (polishing on: the solution is that of the active set OSQP finds).
+
+What the CP form moves out of the Hessian comes back in the ZMP rows: L inverted is Gamma / B,
+so the active rows [L, -S_f] are as ill-conditioned as Gamma (condition number about 2500 with
+every sample at a bound). When a push saturates the ZMP over the whole horizon and dF at its
+bound, the solution is that vertex and its multipliers grow like A^(N-k) (to about 1e4), which
+ADMM, started with zero multipliers (Drake warm-starts the primal only), reaches only after
+thousands of iterations. OSQP therefore stops at ``max_iter`` = 1000 and, with
+``second_attempt``, the interior-point solver Clarabel solves the same program again (about
+1.5 ms, insensitive to the active set); only if that fails too does the plan fall back.
 """
 
 import logging
@@ -63,9 +72,10 @@ class CpMpcParams:
     rate_about_reference: bool = True  # rate term on p - p_ref (True) or on p (eq. 5 literally)
     eps_abs: float = 1e-5  # OSQP absolute tolerance [-]
     eps_rel: float = 1e-5  # OSQP relative tolerance [-]
-    max_iter: int = 10000  # OSQP iteration limit [-]
+    max_iter: int = 1000  # OSQP iteration limit, then the Clarabel second attempt [-]
     check_termination: int = 5  # OSQP checks its tolerances every this many iterations [-]
     scaling: int = 2  # OSQP Ruiz scaling iterations of the problem data [-]
+    second_attempt: bool = True  # Clarabel re-solves an axis OSQP leaves unsolved [-]
 
     def validate(self, prefix: str = "mpc") -> None:
         require_in_range(f"{prefix}.horizon_samples", self.horizon_samples, 2, 1000)
@@ -135,6 +145,7 @@ class CpMpc(FootstepMpc):
             polishing=True,
             footstep_adjustment=footstep_adjustment,
             osqp_extra={"check_termination": params.check_termination, "scaling": params.scaling},
+            second_attempt=params.second_attempt,
         )
 
     def rate_offset(self, hz: MpcHorizon, p_last: float, axis: int) -> np.ndarray:
@@ -211,6 +222,7 @@ class CpMpc(FootstepMpc):
         )
         plan = self._plan(hz, cp, zmp, df, 0.0 if ok else 1.0, times)
         plan.solve_cpu_time = cpu
+        plan.second_attempt = self.second_attempts.copy()
         return plan
 
     def _plan(self, hz, cp, zmp, df, status, times) -> CpMpcPlan:

@@ -6,7 +6,9 @@ constraint of eq. (6), b_p_lo <= A_p [P; dF] <= b_p_hi with A_p = [I_N, -S_f] (S
 bound side and axis: in a DSP the lower and upper bounds can come from different feet), and
 the dF box of the leg's reach (dF pinned to the plan when footstep adjustment is off). They
 differ only in their cost. :class:`FootstepMpc` is the shared numpy base (programs built once
-and updated per solve, OSQP warm-started from the previous plan shifted by one sample);
+and updated per solve, OSQP warm-started from the previous plan shifted by one sample, and,
+when OSQP stops without a solution, an optional second attempt by the interior-point solver
+Clarabel on the same program);
 :func:`declare_plan_state_and_outputs` gives both LeafSystems the same sampled plan state and
 output ports.
 """
@@ -16,7 +18,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.solvers import (
+    ClarabelSolver,
+    MathematicalProgram,
+    OsqpSolver,
+    SolutionResult,
+    SolverOptions,
+)
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.mpc_horizon import MpcHorizon
@@ -60,7 +68,8 @@ def axis_program(n: int, m: int, hessian):
 class CpMpcPlan:
     """One MPC solution (both axes). zmp (N, 2) = P [m]; df (m, 2) = dF [m]; xi (N+1, 2)
     predicted CP from xi_0 [m]; xi_T the predicted CP at the end of the current SSP [m];
-    status 0 solved, 1 fallback."""
+    status 0 solved, 1 fallback; second_attempt 1 on an axis that OSQP left unsolved and the
+    second attempt (Clarabel) solved."""
 
     t0: float = 0.0  # [s] time of the solve
     zmp: np.ndarray | None = None
@@ -71,19 +80,31 @@ class CpMpcPlan:
     first_landing: int = -1
     solve_time: np.ndarray = field(default_factory=lambda: np.zeros(2))  # wall [s] per axis
     solve_cpu_time: np.ndarray = field(default_factory=lambda: np.zeros(2))  # thread CPU [s]
+    second_attempt: np.ndarray = field(default_factory=lambda: np.zeros(2))  # per axis [-]
 
 
 class FootstepMpc:
     """Base of the balance MPCs: N = ``n`` ZMP samples, m = ``m`` footstep displacements, one
     program per axis (``_axes``) and an OSQP ``solver`` with ``options``, set up by the
     subclass with :meth:`_setup_programs`. ``footstep_adjustment`` False pins dF to the plan
-    (the "previous CP-MPC" of [11] and "no stepping")."""
+    (the "previous CP-MPC" of [11] and "no stepping"). ``second_attempt`` enables the
+    Clarabel re-solve of :meth:`solve_axes`."""
 
     def _setup_programs(
-        self, *, n, m, hessian, params, polishing, footstep_adjustment, osqp_extra=None
+        self,
+        *,
+        n,
+        m,
+        hessian,
+        params,
+        polishing,
+        footstep_adjustment,
+        osqp_extra=None,
+        second_attempt=False,
     ):
         self.n, self.m = int(n), int(m)
         self.footstep_adjustment = bool(footstep_adjustment)
+        self.second_attempt = ClarabelSolver() if second_attempt else None
         self.solver, self.options = osqp_solver(params, polishing=polishing, extra=osqp_extra)
         self._axes = [axis_program(self.n, self.m, hessian) for _ in range(2)]
 
@@ -122,13 +143,18 @@ class FootstepMpc:
         shifted). The program's variables are z = [x (N); dF (m)]: x = P, or with
         ``zmp_maps`` = per axis (M (N, N), c (N,), x_of) the variables of P = M x + c
         (``x_of(P)`` the inverse map, for the warm start), ``hessians`` and ``costs`` then
-        being the cost's in z. If either axis fails, both fall back to ``guess`` (or the
-        clipped reference when there is none) and a warning is logged. Returns (zmp (N, 2),
-        dF (m, 2), wall times (2,), CPU times (2,), ok)."""
+        being the cost's in z. When OSQP stops without a solution (e.g. at its iteration
+        limit, not on crossed bounds) and the second attempt is on, Clarabel (interior point:
+        no warm start, and an iteration count that barely depends on the active set) solves
+        the same program again; ``self.second_attempts`` (2,) marks the axes it solved. If
+        either axis still fails, both fall back to ``guess`` (or the clipped reference when
+        there is none) and a warning is logged. Returns (zmp (N, 2), dF (m, 2), wall times
+        (2,), CPU times (2,), ok); the times include the second attempt."""
         n, m = self.n, self.m
         df_lb, df_ub = df_bounds
         zmp, df = np.zeros((n, 2)), np.zeros((m, 2))
         times, cpu, ok = np.zeros(2), np.zeros(2), True
+        self.second_attempts = np.zeros(2)
         for axis, (prog, z, cost, zcon, scon) in enumerate(self._axes):
             cost.evaluator().UpdateCoefficients(hessians[axis], costs[axis], 0.0, True)
             a_p, lo, hi = self.zmp_constraint(hz, axis)
@@ -152,22 +178,37 @@ class FootstepMpc:
                 log=log,
                 label=f"{label} axis {axis} at t = {hz.t0:.3f} s",
             )
+            sol = result.GetSolution(z) if result.is_success() else None
+            crossed = result.get_solution_result() == SolutionResult.kInvalidInput
+            if sol is None and not crossed and self.second_attempt is not None:
+                second = self.second_attempt.Solve(prog)
+                log.debug(
+                    "%s axis %d at t = %.3f s: OSQP %s; Clarabel %s",
+                    label,
+                    axis,
+                    hz.t0,
+                    result.get_solution_result(),
+                    second.get_solution_result(),
+                )
+                if second.is_success():
+                    sol = second.GetSolution(z)
+                    self.second_attempts[axis] = 1.0
             times[axis] = time.perf_counter() - t_start
             cpu[axis] = time.thread_time() - c_start
-            if result.is_success():
-                sol = result.GetSolution(z)
+            if sol is not None:
                 zmp[:, axis], df[:, axis] = sol[:n], sol[n:]
                 if zmp_maps is not None:
                     zmp[:, axis] = zmp_maps[axis][0] @ sol[:n] + zmp_maps[axis][1]
             else:
                 ok = False
                 log.warning(
-                    "%s axis %d at t = %.3f s: OSQP %s; keeping the previous plan, "
+                    "%s axis %d at t = %.3f s: OSQP %s%s; keeping the previous plan, "
                     "shifted by one sample",
                     label,
                     axis,
                     hz.t0,
                     result.get_solution_result(),
+                    " and Clarabel failed" if self.second_attempt is not None else "",
                 )
         if not ok:
             if guess is None:

@@ -153,7 +153,7 @@ def test_failed_solve_keeps_previous_plan_shifted(pattern, caplog):
     hz, xi_ref0 = horizon(pattern, 5.9)
     xi0 = xi_ref0 + np.array([-0.15, 0.0])
     good = make_mpc().solve(hz, xi0)
-    bad = make_mpc(max_iter=10, eps_abs=1e-12, eps_rel=1e-12)
+    bad = make_mpc(max_iter=10, eps_abs=1e-12, eps_rel=1e-12, second_attempt=False)
     bad.options.SetOption(bad.solver.solver_id(), "polishing", 0)
     with caplog.at_level(logging.WARNING, logger="systems.cp_mpc"):
         plan = bad.solve(hz, xi0, previous=good)
@@ -161,6 +161,23 @@ def test_failed_solve_keeps_previous_plan_shifted(pattern, caplog):
     np.testing.assert_allclose(plan.zmp[:-1], good.zmp[1:])
     np.testing.assert_allclose(plan.df, good.df)
     assert "keeping the previous plan" in caplog.text
+
+
+def test_iteration_limit_solved_by_second_attempt(pattern):
+    """OSQP stopped at its iteration limit: Clarabel's second attempt on the same program gives
+    the optimum (the converged OSQP solve's), not a fallback."""
+    hz, xi_ref0 = horizon(pattern, 5.9)
+    xi0 = xi_ref0 + np.array([-0.15, 0.03])
+    good = make_mpc(eps_abs=1e-7, eps_rel=1e-7, max_iter=50000, second_attempt=False)
+    good = good.solve(hz, xi0)
+    assert good.status == 0.0
+    bad = make_mpc(max_iter=10, eps_abs=1e-12, eps_rel=1e-12)
+    bad.options.SetOption(bad.solver.solver_id(), "polishing", 0)
+    plan = bad.solve(hz, xi0)
+    assert plan.status == 0.0
+    np.testing.assert_array_equal(plan.second_attempt, [1.0, 1.0])
+    np.testing.assert_allclose(plan.zmp, good.zmp, atol=1e-5)
+    np.testing.assert_allclose(plan.df, good.df, atol=1e-5)
 
 
 def test_leaf_system_outputs(pattern):
@@ -216,3 +233,30 @@ def test_pushed_walk_matches_independent_clarabel_solve():
     assert max(df_ref) > 0.02  # the push really moves the next step
     assert max(d_p) < 1e-3, f"max |P - Clarabel| = {max(d_p) * 1e3:.3f} mm"
     assert max(d_df) < 1e-3, f"max |dF - Clarabel| = {max(d_df) * 1e3:.3f} mm"
+
+
+FIG4A = Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "lipm_fig4a.yaml"
+# the Fig. 4(a) push (225 N at 270 deg for 0.2 s at 30 % of the SSP left) moved to SSP 1, the
+# run ending 0.66 s after it
+PUSHED_FIG4A = (
+    "{pushes: [{magnitude: 225.0, direction_deg: 270.0, duration: 0.2, ssp_index: 1, "
+    "fraction_left: 0.3}], duration: 3.2}"
+)
+
+
+def test_pushed_fig4a_walk_no_fallback_matches_clarabel():
+    """The Fig. 4(a) push with the DSP scaler: the ZMP saturates over the whole horizon and dF_1
+    at its bound, OSQP stops at its iteration limit and Clarabel's second attempt solves the
+    axis; no solve falls back, and P and dF stay within 1 mm of the independent Clarabel solve
+    on every solve from the push on."""
+    check = load_accuracy_script()
+    scenario = load_lipm_scenario(str(FIG4A), overrides=PUSHED_FIG4A)
+    t_push = scenario.resolved_pushes()[0].start_time
+    problems, result = check.record_problems(scenario)
+    assert result.survived
+    assert [round(pr.hz.t0, 3) for pr in problems if pr.status > 0.5] == []
+    assert sum(pr.second_attempt.sum() for pr in problems) >= 1  # the hard case is reached
+    after = [pr for pr in problems if pr.hz.t0 >= t_push - 1e-9]
+    acc = check.accuracy(after, scenario.mpc, scenario.lipm.com_height)
+    assert acc.p_max < 1e-3, f"max |P - Clarabel| = {acc.p_max * 1e3:.3f} mm"
+    assert acc.df_max < 1e-3, f"max |dF - Clarabel| = {acc.df_max * 1e3:.3f} mm"
