@@ -6,7 +6,7 @@
 Runs the LIPM walk of ``--scenario`` (default the Fig. 3(a) push,
 examples/scenarios/lipm_fig3a.yaml), records the inputs of every CP-MPC solve (the horizon, the
 measured CP xi_0, the ZMP applied over the previous sample p_{-1}) and the controller's answer
-(P, dF, solve times per axis, fallback, active-set second attempts), re-solves each problem
+(P, dF, solve times per axis, fallback, second attempts by Clarabel), re-solves each problem
 with Clarabel and prints one markdown table row: the fallbacks and second attempts over all
 solves, max and p99 |P_0 - Clarabel| and max |dF_1 - Clarabel| over the solves from the push
 on, and the median and p99 solve time per axis (thread CPU and wall) over all solves; the line
@@ -15,7 +15,9 @@ above it gives the largest difference anywhere in P and dF.
 The reference (:func:`reference_solve`) is written from eq. (4)-(6) directly and shares no
 matrix with ``systems/cp_mpc.py``: the CPs xi_1..xi_N are variables, eq. (4)
 xi_{k+1} = A xi_k + B p_k is a set of equalities, and the cost is eq. (5) summed plus
-w_f ||dF||^2 with the controller's weights and rate convention (``CpMpcParams``).
+w_f ||dF||^2 with the controller's weights and rate convention (``CpMpcParams``). The
+controller's second attempt is Clarabel too, but on its own program (the CPs' form, the ZMP
+eliminated), so the two solves share the solver only.
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ class Problem:
     zmp: np.ndarray  # (N, 2) the controller's P [m]
     df: np.ndarray  # (m, 2) the controller's dF [m]
     status: float  # 0 solved, 1 fallback [-]
-    second_attempt: np.ndarray  # (2,) 1 where the active-set second attempt solved the axis [-]
+    second_attempt: np.ndarray  # (2,) 1 where the second attempt (Clarabel) solved the axis [-]
     solve_time: np.ndarray  # (2,) wall time per axis [s]
     solve_cpu_time: np.ndarray  # (2,) thread CPU time per axis [s]
 
@@ -186,7 +188,7 @@ class Accuracy:
     df_max: float  # max |dF - Clarabel| over all footsteps [m]
     over_1mm: int  # axis solves with P or dF more than 1 mm off [-]
     fallbacks: int  # solves that fell back [-]
-    second_attempts: int  # axis solves by the active-set second attempt [-]
+    second_attempts: int  # axis solves by the Clarabel second attempt [-]
 
 
 def accuracy(problems: list[Problem], params: CpMpcParams, com_height: float) -> Accuracy:
@@ -231,7 +233,7 @@ def main(argv=None):
     print(
         f"{len(problems)} solves, {acc.solves} from the push at {t_push:.2f} s; "
         f"survived={result.survived}, {fallbacks} fallbacks ({acc.fallbacks} from the push), "
-        f"{seconds} axis solves by the active-set second attempt; {acc.over_1mm} axis solves "
+        f"{seconds} axis solves by the Clarabel second attempt; {acc.over_1mm} axis solves "
         f"more than 1 mm off; max |P - Clarabel| {acc.p_max * 1e3:.3f} mm, "
         f"max |dF - Clarabel| {acc.df_max * 1e3:.3f} mm"
     )
