@@ -31,7 +31,7 @@ so the active rows [L, -S_f] are as ill-conditioned as Gamma (condition number a
 every sample at a bound). When a push saturates the ZMP over the whole horizon and dF at its
 bound, the solution is that vertex and its multipliers grow like A^(N-k) (to about 1e4), which
 ADMM, started with zero multipliers (Drake warm-starts the primal only), reaches only after
-thousands of iterations. OSQP therefore stops at ``max_iter`` = 1000 and, with
+thousands of iterations. OSQP therefore stops at ``max_iter`` = 500 and, with
 ``second_attempt``, the interior-point solver Clarabel solves the same program again (about
 1.5 ms, insensitive to the active set); only if that fails too does the plan fall back.
 """
@@ -72,7 +72,7 @@ class CpMpcParams:
     rate_about_reference: bool = True  # rate term on p - p_ref (True) or on p (eq. 5 literally)
     eps_abs: float = 1e-5  # OSQP absolute tolerance [-]
     eps_rel: float = 1e-5  # OSQP relative tolerance [-]
-    max_iter: int = 1000  # OSQP iteration limit, then the Clarabel second attempt [-]
+    max_iter: int = 500  # OSQP iteration limit, then the Clarabel second attempt [-]
     check_termination: int = 5  # OSQP checks its tolerances every this many iterations [-]
     scaling: int = 2  # OSQP Ruiz scaling iterations of the problem data [-]
     second_attempt: bool = True  # Clarabel re-solves an axis OSQP leaves unsolved [-]

@@ -178,10 +178,14 @@ class FootstepMpc:
                 log=log,
                 label=f"{label} axis {axis} at t = {hz.t0:.3f} s",
             )
-            sol = result.GetSolution(z) if result.is_success() else None
             crossed = result.get_solution_result() == SolutionResult.kInvalidInput
-            if sol is None and not crossed and self.second_attempt is not None:
+            second = None
+            if not result.is_success() and not crossed and self.second_attempt is not None:
                 second = self.second_attempt.Solve(prog)
+            times[axis] = time.perf_counter() - t_start
+            cpu[axis] = time.thread_time() - c_start
+            sol = result.GetSolution(z) if result.is_success() else None
+            if second is not None:
                 log.debug(
                     "%s axis %d at t = %.3f s: OSQP %s; Clarabel %s",
                     label,
@@ -193,8 +197,6 @@ class FootstepMpc:
                 if second.is_success():
                     sol = second.GetSolution(z)
                     self.second_attempts[axis] = 1.0
-            times[axis] = time.perf_counter() - t_start
-            cpu[axis] = time.thread_time() - c_start
             if sol is not None:
                 zmp[:, axis], df[:, axis] = sol[:n], sol[n:]
                 if zmp_maps is not None:
@@ -208,7 +210,7 @@ class FootstepMpc:
                     axis,
                     hz.t0,
                     result.get_solution_result(),
-                    " and Clarabel failed" if self.second_attempt is not None else "",
+                    " and Clarabel failed" if second is not None else "",
                 )
         if not ok:
             if guess is None:
