@@ -3,7 +3,11 @@
 A method chooses the balance block (the CP-MPC of eq. (4)-(6), the instantaneous CP feedback
 of [15] or the ZMP-tracking MPC of [20, 21]) and the stepping controller's settings (on or
 off, the source of its nominal step, the weights w_F : w_tau : w_b of eq. (7)) and whether the
-DSP scaler of eq. (8) runs. Every other parameter is shared by all methods.
+DSP scaler of eq. (8) runs. Every other parameter is shared by all methods; the parameters of
+the blocks that only one method uses (method 3's CP-feedback gain K, ``CpFeedbackParams``;
+method 4's dF weight w_f, ``ZmpMpcParams``) default to the values one rule chose for every
+method alike (``scripts/tune_methods.py``, docs/decisions.md "One tuning rule"), and each method
+is checked by the walk criterion (``sweeps/walk_criterion.py``).
 
 A scenario's ``method`` field is the union :data:`Method` of the dataclasses below; in YAML it
 is written with the class name as tag, e.g. ``method: !NoStepping {}`` (a field may be

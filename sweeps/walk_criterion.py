@@ -41,7 +41,8 @@ class WalkCriterion:
     n_steps: int = 14  # [-] SSPs of the walk in place (the paper's 14)
     landing_tolerance: float = 0.025  # [m] |landed sole - F_des|, every step (whole body)
     push_impulse: float = 5.0  # [N s] each push (over the backend's push duration)
-    # [deg] push directions (paper convention, 90 deg = from back to front)
+    # [deg] push directions (paper convention, 90 deg = from back to front); none: only the
+    # walk without a push and its landings
     directions_deg: tuple[float, ...] = PAPER_DIRECTIONS_DEG
     # [-] end a pushed trial, survived, once recovered (sweeps.early_stop); None: the
     # backend's default (off for both backends)
@@ -55,7 +56,8 @@ class WalkCriterion:
         require_in_range(f"{prefix}.landing_tolerance", self.landing_tolerance, 0.0, 0.2, unit="m")
         require_positive(f"{prefix}.push_impulse", self.push_impulse, unit="N s")
         require_in_range(f"{prefix}.push_impulse", self.push_impulse, 0.0, 200.0, unit="N s")
-        self.directions_deg = check_directions(f"{prefix}.directions_deg", self.directions_deg)
+        if len(self.directions_deg):  # none: the walk and its landings only
+            self.directions_deg = check_directions(f"{prefix}.directions_deg", self.directions_deg)
 
 
 @dataclass
@@ -103,11 +105,14 @@ class WalkCheck:
             else f"{self.landings} landings, largest error {1e3 * self.max_landing_error:.1f} mm"
         )
         survived = sum(self.pushes.values())
-        head = (
-            f"{self.method} on {self.backend}: "
-            f"{'walked' if self.walked else 'fell'} {self.criterion.n_steps} steps, {landing}, "
+        pushes = (
             f"{survived}/{len(self.pushes)} pushes of {self.criterion.push_impulse:g} N s survived"
+            if self.pushes
+            else "no pushes"
         )
+        walk = "walked" if self.walked else "fell in"
+        steps = f"{walk} {self.criterion.n_steps} steps"
+        head = f"{self.method} on {self.backend}: {steps}, {landing}, {pushes}"
         verdict = "passed" if self.passed else "FAILED (" + "; ".join(self.failures()) + ")"
         return f"{head}: {verdict}"
 
@@ -150,22 +155,57 @@ def _unpushed_walk(backend, method: str, snapshot):
     )
 
 
-def check_walk(backend, method: str, criterion: WalkCriterion | None = None) -> WalkCheck:
+def push_outcomes_of_sweep(outcome, method: str, criterion: WalkCriterion) -> dict:
+    """direction -> survived of the criterion's pushes, read from a disturbance-polygon sweep
+    (``sweeps.runner.run_sweep``, finished or not) of ``method`` at :data:`PUSH_CASE` whose
+    bisections all start at ``criterion.push_impulse`` (``impulse_low``, no neighbour
+    brackets): the first trial of each search is the criterion's push. ValueError if the
+    sweep has not run one of them."""
+    spec = outcome.spec
+    if spec.neighbour_brackets or spec.impulse_low != criterion.push_impulse:
+        raise ValueError(
+            "sweep: its bisections must start at the criterion's push (impulse_low = "
+            f"{criterion.push_impulse:g} N s, neighbour_brackets = False)"
+        )
+    out = {}
+    for d in criterion.directions_deg:
+        search = outcome.searches.get((method, PUSH_CASE, float(d)))
+        if search is None or not search.history:
+            raise ValueError(f"sweep: no trial of {method} at {d:g} deg, {PUSH_CASE.name}")
+        impulse, survived = search.history[0]
+        assert impulse == criterion.push_impulse, (impulse, criterion.push_impulse)
+        out[float(d)] = survived
+    return out
+
+
+def check_walk(
+    backend, method: str, criterion: WalkCriterion | None = None, *, push_outcomes=None
+) -> WalkCheck:
     """The walk criterion for ``method`` on ``backend`` (its scenario, with
-    ``criterion.n_steps`` SSPs); every part is run, also after one has failed."""
+    ``criterion.n_steps`` SSPs); every part is run, also after one has failed.
+    ``push_outcomes`` (direction -> survived, from :func:`push_outcomes_of_sweep`) gives the
+    pushes' outcomes where a sweep has already run them; None: they are run here."""
     criterion = copy.deepcopy(criterion) if criterion is not None else WalkCriterion()
     criterion.validate()
     backend = _with_steps(backend, criterion.n_steps)
     backend.check_method(method)
     early_stop = backend.early_stop_params(criterion.early_stop)
-    snapshot = backend.prepare_case(method, PUSH_CASE)
+    from sweeps.backends import LipmBackend
+
+    needs_snapshot = isinstance(backend, LipmBackend) or (
+        push_outcomes is None and len(criterion.directions_deg)
+    )
+    snapshot = backend.prepare_case(method, PUSH_CASE) if needs_snapshot else None
     walked, fall_time, error, count = _unpushed_walk(backend, method, snapshot)
-    pushes = {
-        float(d): backend.run_trial_from(
-            snapshot, d, criterion.push_impulse, early_stop=early_stop
-        ).survived
-        for d in criterion.directions_deg
-    }
+    if push_outcomes is not None:
+        pushes = {float(d): bool(push_outcomes[float(d)]) for d in criterion.directions_deg}
+    else:
+        pushes = {
+            float(d): backend.run_trial_from(
+                snapshot, d, criterion.push_impulse, early_stop=early_stop
+            ).survived
+            for d in criterion.directions_deg
+        }
     return WalkCheck(
         method=method,
         backend=backend.name,

@@ -54,9 +54,10 @@ class ZmpMpcParams:
     horizon_samples: int = 125
     w_jerk: float = 1e-6  # alpha, CoM-jerk weight [s^6/m^2] (published TOCABI Wieber MPC)
     w_zmp: float = 1.0  # gamma, ZMP-tracking weight [1/m^2] (published TOCABI Wieber MPC)
-    # w_f, footstep-displacement weight [1/m^2]: equal to gamma, the ratio of the CP-MPC's
-    # w_step to its far CP weight (100 / 100)
-    w_step: float = 1.0
+    # w_f, footstep-displacement weight [1/m^2], chosen by the comparison methods' tuning rule
+    # (scripts/tune_methods.py) from 1 (= gamma) and 100: with 1 the walk in place lands up to
+    # 111 mm off F_des on the whole body, with 100 34 mm
+    w_step: float = 100.0
     eps_abs: float = 1e-5  # OSQP absolute tolerance [-]
     eps_rel: float = 1e-5  # OSQP relative tolerance [-]
     max_iter: int = 10000  # OSQP iteration limit [-]

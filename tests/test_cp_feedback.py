@@ -103,7 +103,7 @@ def test_large_cp_error_is_clipped_to_the_current_zmp_bounds(pattern):
         p, xi_t = fb.evaluate(hz, xi_ref0 + np.array([sign * 0.3, 0.01]))
         bound = hz.zmp_lb[0, 0] if sign < 0 else hz.zmp_ub[0, 0]
         assert p[0] == pytest.approx(bound, abs=1e-12)  # saturated in x
-        assert p[1] == pytest.approx(hz.p_ref[0, 1] + 1.3 * 0.01, abs=1e-12)  # not in y
+        assert p[1] == pytest.approx(hz.p_ref[0, 1] + fb.gain[1] * 0.01, abs=1e-12)  # not y
         assert sign * (xi_t[0] - xi_ref0[0]) > 0.3  # the CP keeps diverging past the bound
 
 
@@ -121,8 +121,9 @@ def test_leaf_system_outputs_match_the_core(pattern):
     np.testing.assert_array_equal(ctrl.GetOutputPort("footstep_displacement").Eval(ctx), [0, 0])
     np.testing.assert_array_equal(ctrl.GetOutputPort("mpc_status").Eval(ctx), [0])
     # on demand: a new CP changes the output without any event
-    ctrl.GetInputPort("capture_point").FixValue(ctx, cp + 0.01)
-    assert ctrl.GetOutputPort("desired_zmp").Eval(ctx)[1] == pytest.approx(p[1] + 0.013)
+    ctrl.GetInputPort("capture_point").FixValue(ctx, cp + 0.001)  # inside the ZMP bounds
+    gain_y = ctrl.core.gain[1]
+    assert ctrl.GetOutputPort("desired_zmp").Eval(ctx)[1] == pytest.approx(p[1] + gain_y * 0.001)
     assert math.isfinite(ctrl.GetOutputPort("cp_end_of_ssp").Eval(ctx)[0])
 
 

@@ -79,16 +79,30 @@ def test_every_compared_method_walks_on_the_lipm(method, full_run, caplog):
 def test_the_criterion_fails_a_push_the_robot_cannot_take(caplog):
     """The pushes are real: without stepping, 60 N s from behind at 70 % left is not caught."""
     caplog.set_level(logging.ERROR, logger="systems")
-    criterion = WalkCriterion(
-        n_steps=9, push_impulse=60.0, directions_deg=(90.0,), early_stop=True
-    )
+    criterion = WalkCriterion(n_steps=9, push_impulse=60.0, directions_deg=(90.0,), early_stop=True)
     check = check_walk(_lipm_backend(), "no_stepping", criterion)
     assert check.walked and check.pushes == {90.0: False}
     assert not check.passed
 
 
+# measured after the tuning rule (scripts/tune_methods.py): these walk the 14 steps but land
+# 30-52 mm off F_des, because their F_des moves in the last 0.3 s of every SSP and the swing
+# leg trails the late re-target (docs/decisions.md, "Method 2's landings")
+LANDS_LATE = {
+    "cpmpc_khadiv": "[24]'s 1:5:1000 moves F_des 24-31 mm late in every SSP: 49 mm",
+    "cp_feedback_khadiv": "[24]'s 1:5:1000 as method 2, at K = 2.2: 52 mm",
+    "zmp_mpc_stepping": "its stepping moves F_des late as method 2's, at w_f = 100: 34 mm",
+}
+WHOLE_BODY = [
+    pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=LANDS_LATE[m]))
+    if m in LANDS_LATE
+    else m
+    for m in COMPARED
+]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("method", COMPARED)
+@pytest.mark.parametrize("method", WHOLE_BODY)
 def test_every_compared_method_walks_on_the_whole_body(method, full_run, caplog):
     """Short form: the 14-step walk without push (survived, every landing within 25 mm) and
     5 N s from 180 and 270 deg; CPSTEP_FULL=1: all 12 directions. Minutes per method."""

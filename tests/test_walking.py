@@ -16,7 +16,7 @@ from diagrams.methods import NoStepping, ProposedDsp, apply_method
 from diagrams.walking import build_walking_simulation, simulate_walking
 from diagrams.walking_report import _phase_intervals, measured_feet, summarise
 from diagrams.walking_scenario import WalkingScenario, load_walking_scenario
-from systems.cp_feedback import CpFeedbackController
+from systems.cp_feedback import CpFeedbackController, CpFeedbackParams
 from systems.zmp_mpc import ZmpMpcController
 
 
@@ -171,7 +171,8 @@ def test_example_scenarios_load_and_resolve_the_paper_push():
     k2 = apply_method(k2, "cp_feedback_khadiv")
     assert k2.method.name == "cp_feedback_khadiv"
     assert (k2.cp_feedback.gain_x, k2.cp_feedback.gain_y) == (2.0, 2.0)
-    assert apply_method(walk, "cp_feedback_khadiv").cp_feedback.gain_x == 1.4  # published
+    default = CpFeedbackParams().gain_x  # the tuning rule's (published 1.4)
+    assert apply_method(walk, "cp_feedback_khadiv").cp_feedback.gain_x == default
     k2.cp_feedback, k2.name = walk.cp_feedback, walk.name
     assert k2 == apply_method(walk, "cp_feedback_khadiv")
 

@@ -58,15 +58,17 @@ def test_jerk_model_matches_a_step_by_step_integration():
 
 
 @pytest.mark.parametrize("t0", [1.0, 2.5, 3.3, 5.9, 6.4, 14.5])
-def test_no_disturbance_zero_step_adjustment_and_zmp_tracking(pattern, t0):
+@pytest.mark.parametrize("w_step, first_zmp_tol", [(1.0, 2e-3), (ZmpMpcParams().w_step, 3e-3)])
+def test_no_disturbance_zero_step_adjustment_and_zmp_tracking(pattern, t0, w_step, first_zmp_tol):
     hz, com, vel = setup(pattern, t0)
-    plan = make().solve(hz, com, vel)
+    plan = make(w_step=w_step).solve(hz, com, vel)
     assert plan.status == 0.0
-    # the jerk cost rounds the ZMP reference's kinks (DSP ends) by a few mm, and a few mm
-    # of dF buy a little of that back: no step adjustment beyond 1 cm without a disturbance
+    # the jerk cost rounds the ZMP reference's kinks (DSP ends) by a few mm, and with a cheap
+    # dF (w_f = gamma) a few mm of dF buy a little of that back: no step adjustment beyond
+    # 1 cm without a disturbance; with the default w_f = 100 the ZMP takes all of the rounding
     assert np.abs(plan.df).max() < 1e-2
     assert np.abs(plan.zmp - hz.p_ref).max() < 1e-2
-    np.testing.assert_allclose(plan.zmp[0], hz.p_ref[0], atol=2e-3)
+    np.testing.assert_allclose(plan.zmp[0], hz.p_ref[0], atol=first_zmp_tol)
     # and the CP follows its reference over the next 0.3 s
     assert np.abs(plan.xi[1:16] - hz.xi_ref[:15]).max() < 5e-3
 
