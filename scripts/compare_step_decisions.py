@@ -2,7 +2,7 @@
 
     PYTHONPATH=. .venv/bin/python scripts/compare_step_decisions.py \
         [--methods proposed,cpmpc_khadiv] [--fraction-left 0.3] [--directions 0,90,180,270] \
-        [--impulses 40,50,60] [--duration 0.2] [--scenario-text YAML]
+        [--impulses 40,50,60] [--duration 0.2] [--scenario-text YAML] [--stepping-nominal mpc]
 
 For every method, direction and impulse: the push at SSP 5 (left support) with the given
 fraction of the SSP left (examples/scenarios/lipm_fig4a.yaml's gait and LIPM), and per run one
@@ -69,6 +69,12 @@ def main(argv=None) -> None:
     ap.add_argument("--impulses", default="40,50,60", help="[N s]")
     ap.add_argument("--duration", type=float, default=0.2, help="push duration [s]")
     ap.add_argument("--scenario-text", default=None, help="YAML overrides of the scenario")
+    ap.add_argument(
+        "--stepping-nominal",
+        choices=("plan", "mpc"),
+        default=None,
+        help="override the methods' nominal source of eq. (7) (default: each method's own)",
+    )
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.ERROR)
     base = load_lipm_scenario(str(SCENARIO), overrides=args.scenario_text)
@@ -81,6 +87,8 @@ def main(argv=None) -> None:
             for impulse in (float(i) for i in args.impulses.split(",")):
                 sc = copy.deepcopy(base)
                 sc.method = method_named(name)
+                if args.stepping_nominal is not None:
+                    sc.method.stepping_nominal = args.stepping_nominal
                 sc.pushes = [
                     Push(
                         magnitude=impulse / args.duration,

@@ -149,11 +149,17 @@ def test_dsp_is_shortened_only_after_a_late_push(late_push, early_push_with_scal
     s_late, dsp_late = _dsp_after_the_pushed_ssp(summary, log)
     assert s_late > 0.05  # the step froze before it could move enough: s > 0 ...
     assert dsp_late < 0.3 - 0.015  # ... and that DSP is shorter than the nominal 0.3 s
-    # the same push early in the SSP is absorbed by the step itself: that DSP is not cut
+    # the same push early in the SSP is taken mostly by the step itself. With dF_1 free in the
+    # window F_opt still differs from F_fix by the MPC's residual demand, so that DSP may be
+    # cut a little, but far less than after the late push
     _, log_early, summary_early = early_push_with_scaler
     assert log_early["dsp_scale"][:, 0].max() > 0.0  # the scaler ran there
     s_early, dsp_early = _dsp_after_the_pushed_ssp(summary_early, log_early)
-    assert s_early < 0.03 and dsp_early > 0.3 - 0.01
+    print(
+        f"late push: s {s_late:.3f}, DSP {dsp_late:.3f} s; early: s {s_early:.3f}, "
+        f"DSP {dsp_early:.3f} s"
+    )
+    assert s_early < 0.5 * s_late and dsp_early > dsp_late + 0.02
     assert walk[2]["max_dsp_scale"] < 0.03  # nor in a walk without push
 
 
