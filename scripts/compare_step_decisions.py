@@ -23,6 +23,7 @@ import numpy as np
 
 from diagrams.lipm_walking import load_lipm_scenario, simulate_lipm
 from diagrams.methods import method_named
+from diagrams.walking_report import walked_dsp_times
 from systems.gait_phase import REFERENCE_LANDING, SSP_FLAG, SSP_INDEX
 from systems.push import Push
 
@@ -54,11 +55,9 @@ def decision(log, ssp: int) -> dict:
 
 
 def shortest_dsp(log) -> float:
-    t, ssp = log["time"], log["gait_phase"][:, SSP_FLAG] > 0.5
-    falls = np.nonzero(ssp[:-1] & ~ssp[1:])[0]
-    rises = np.nonzero(~ssp[:-1] & ssp[1:])[0]
-    gaps = [t[r] - t[f] for f in falls for r in rises[rises > f][:1]]
-    return float(min(gaps)) if gaps else float("nan")
+    """Shortest DSP walked between two SSPs [s]."""
+    times = [duration for _, duration in walked_dsp_times(log)]
+    return min(times) if times else float("nan")
 
 
 def main(argv=None) -> None:
