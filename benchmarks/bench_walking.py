@@ -22,6 +22,7 @@ with Y the mean of the two reference runs; R does not depend on the machine's sp
 import argparse
 import collections
 import cProfile
+import math
 import pstats
 import time
 
@@ -91,6 +92,8 @@ def closed_loop(steps: int, profile: bool, plant_step=None, control_period=None)
     if plant_step is not None:
         scenario.plant_config.time_step = plant_step
     scenario.control_period = control_period
+    tick = scenario.tick()  # the log period must be a whole number of control periods
+    scenario.log_period = math.ceil(scenario.log_period / tick - 1e-9) * tick
     scenario.recording.enabled = False
     sim = build_walking_simulation(scenario=scenario)
     profiler = cProfile.Profile() if profile else None

@@ -8,7 +8,8 @@ recording, the 14-step walk in place (examples/scenarios/walk_in_place.yaml), th
 push (push_recovery.yaml) and the Fig. 4(a) push with and without the DSP scaler
 (dsp_scaler_push.yaml), and prints one markdown table: survival, the largest landing error of
 the walk, the landings x, y of SSPs 5-7 after the Fig. 3(a) push, the shortest T_dsp after the
-Fig. 4(a) push, and the CPU time of each run. The rows go to <out>/rates.json as well.
+Fig. 4(a) push, and the CPU time of each run. The rows go to <out>/rates.json as well. Every
+setting logs at LOG_PERIOD (the measured landings come from the log).
 """
 
 from __future__ import annotations
@@ -24,6 +25,9 @@ import numpy as np
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "examples" / "scenarios"
 RUNS = ("walk", "fig3a", "fig4a")
+# one log period for every setting (a whole number of 0.5, 1 and 2 ms): the measured landings
+# are read from the log, so every setting is measured at the same resolution [s]
+LOG_PERIOD = 0.004
 
 
 def _scenario(run: str, plant_step: float, control_period: float, with_scaler: bool = True):
@@ -35,6 +39,7 @@ def _scenario(run: str, plant_step: float, control_period: float, with_scaler: b
     s.plant_config.time_step = plant_step
     s.control_period = control_period
     s.recording.enabled = False
+    s.log_period = LOG_PERIOD
     if run == "fig4a":
         s.method = ProposedDsp() if with_scaler else Proposed()
     s.validate()

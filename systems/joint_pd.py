@@ -31,6 +31,8 @@ body taken as translating rigidly at a, d'Alembert's inertial forces are a unifo
 -m_b a, i.e. gravity g becomes g - a, and their generalized force is m J_com^T (-a)
 (J_com the CoM translational Jacobian). It is added to tau_g before the same base-row
 balance, so the feet wrenches then carry m (a - g) with the CoP where the LIPM puts it.
+It is computed as inverse dynamics, tau_g - m J_com^T a = -(M vdot - tau_g) at v = 0 with
+vdot = a on the base's linear rows (one O(n) pass instead of the O(n^2) CoM Jacobian).
 """
 
 import re
@@ -38,7 +40,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.multibody.tree import JacobianWrtVariable, PdControllerGains
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces, PdControllerGains
 from pydrake.systems.framework import LeafSystem
 
 from systems.validation import require_choice, require_nonnegative, require_positive
@@ -191,6 +193,12 @@ class GravityCompensationCore:
         self._actuated_rows = np.argmax(self.B, axis=0)
         self.base_rows = _base_velocity_rows(plant, base_body_name)
         self.total_mass = float(plant.CalcTotalMass(self.context))
+        # the inertial feed-forward by inverse dynamics: with v = 0 (this context's velocities
+        # are never set) and vdot the base's linear acceleration a, M vdot - tau_g is
+        # m J_com^T a - tau_g, without the O(n^2) CoM Jacobian
+        self._gravity_forces = MultibodyForces(plant)
+        self._vdot = np.zeros(plant.num_velocities())
+        self._base_linear = slice(self.base_rows.start + 3, self.base_rows.stop)
         self.foot_frames = [plant.GetBodyByName(n).body_frame() for n in foot_body_names]
         self.sole_points = [np.asarray(p, dtype=float).reshape(3) for p in sole_centre_in_foot]
         if len(self.sole_points) != len(self.foot_frames):
@@ -239,13 +247,20 @@ class GravityCompensationCore:
         are compensated too (see the module docstring)."""
         if self.mode == "off":
             return np.zeros(self.B.shape[1])
-        self.plant.SetPositions(self.context, q)
-        tau_g = self.plant.CalcGravityGeneralizedForces(self.context)
-        if com_acceleration is not None and np.any(com_acceleration):
-            world = self.plant.world_frame()
-            j_com = self.plant.CalcJacobianCenterOfMassTranslationalVelocity(
+        plant = self.plant
+        plant.SetPositions(self.context, q)
+        if com_acceleration is None or not np.any(com_acceleration):
+            tau_g = plant.CalcGravityGeneralizedForces(self.context)
+        elif self._base_linear.stop:  # tau_g - m J_com^T a = -(M vdot - tau_g), v = 0
+            self._vdot[self._base_linear] = com_acceleration
+            plant.CalcForceElementsContribution(self.context, self._gravity_forces)
+            tau_g = -plant.CalcInverseDynamics(self.context, self._vdot, self._gravity_forces)
+        else:  # fixed base: no base acceleration to express it by
+            world = plant.world_frame()
+            j_com = plant.CalcJacobianCenterOfMassTranslationalVelocity(
                 self.context, JacobianWrtVariable.kV, world, world
             )
+            tau_g = plant.CalcGravityGeneralizedForces(self.context)
             tau_g = tau_g - self.total_mass * (j_com.T @ np.asarray(com_acceleration))
         tau = tau_g.copy()
         if self.mode == "contact":

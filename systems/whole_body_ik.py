@@ -11,8 +11,10 @@ Method: damped least squares (Levenberg-Marquardt flavoured Newton) on Drake Jac
 PRIVATE MultibodyPlant (continuous, no SceneGraph; the robot added by the plant factory passed
 in) and one reused context:
     dv = J^T (J J^T + lambda^2 I)^-1 e,    q <- q + N(q) dv,  quaternion renormalised,
-with J built from CalcJacobianCenterOfMassTranslationalVelocity and CalcJacobianSpatialVelocity
-(JacobianWrtVariable.kV; world frame; rows [angular; translational]), N(q) from
+with J built from the mass matrix (the CoM rows: J_com = M[base linear rows, :] / m, the
+momentum of a floating base, at a third of CalcJacobianCenterOfMassTranslationalVelocity's
+cost) and CalcJacobianSpatialVelocity (JacobianWrtVariable.kV; world frame; rows [angular;
+translational]), N(q) from
 MapVelocityToQDot, rows weighted (feet `foot_task_weight`), lambda^2 = damping + error_damping
 |e|^2 (tiny near the solution: Newton's quadratic convergence; large when the targets are out of
 reach: no wild steps). Leg joints are clipped to their limits and the knees to
@@ -196,6 +198,8 @@ class WholeBodyIk:
         self._pelvis = pelvis
         self._qb = pelvis.floating_positions_start()  # quaternion wxyz then xyz
         vb = pelvis.floating_velocities_start_in_v()
+        self._base_linear = slice(vb + 3, vb + 6)  # world-frame linear velocity of the base
+        self._mass = float(plant.CalcTotalMass(self._ctx))
         self._lfoot = plant.GetBodyByName(foot_bodies[0])
         self._rfoot = plant.GetBodyByName(foot_bodies[1])
         self._p_sole_F = np.array([0.0, 0.0, -float(sole_point_depth)])
@@ -269,8 +273,8 @@ class WholeBodyIk:
         expensive of them, per solve)."""
         plant, ctx, W, kV = self.plant, self._ctx, self._W, JacobianWrtVariable.kV
         J, sel = self._J, self._sel_v
-        if com:
-            J[0:3] = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kV, W, W)[:, sel]
+        if com:  # m J_com = the base's linear rows of M (momentum m v_com = M[lin, :] v)
+            J[0:3] = plant.CalcMassMatrix(ctx)[self._base_linear][:, sel] / self._mass
         if self._jacobians_current:
             return
         for k, body in enumerate((self._lfoot, self._rfoot)):
