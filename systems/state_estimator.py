@@ -193,29 +193,36 @@ class StateEstimator:
         return ankles, soles
 
     def foot_wrenches(self, contact_results, ankle_points) -> list[np.ndarray]:
-        """Each foot's contact wrench (6: torque, force; world axes) about its ankle point."""
+        """Each foot's contact wrench (6: torque, force; world axes) about its ankle point.
+
+        The point-contact sums run on Python floats (a numpy call per contact costs more than
+        the arithmetic); the order of the sums is the contacts' order."""
         foot_of = self._foot_of  # body index -> 0 (left) / 1 (right)
-        points, forces = ([], []), ([], [])  # per foot: contact points, forces ON the foot
+        sums = [[0.0] * 6, [0.0] * 6]  # per foot: torque about the ankle, force ON the foot
+        anchors = [a.tolist() for a in ankle_points]
         pair = contact_results.point_pair_contact_info
         for i in range(contact_results.num_point_pair_contacts()):
             info = pair(i)
             k = foot_of.get(int(info.bodyB_index()))
             if k is not None:  # contact_force() is on body B at the point, world
-                forces[k].append(info.contact_force())
+                fx, fy, fz = info.contact_force().tolist()
             else:
                 k = foot_of.get(int(info.bodyA_index()))
                 if k is None:
                     continue
-                forces[k].append(-info.contact_force())
-            points[k].append(info.contact_point())
-        wrenches = []
-        for k in range(2):
-            if forces[k]:
-                f = np.array(forces[k])
-                tau = _cross(np.array(points[k]) - ankle_points[k], f).sum(axis=0)
-                wrenches.append(np.concatenate([tau, f.sum(axis=0)]))
-            else:
-                wrenches.append(np.zeros(6))
+                fx, fy, fz = info.contact_force().tolist()
+                fx, fy, fz = -fx, -fy, -fz
+            px, py, pz = info.contact_point().tolist()
+            ax, ay, az = anchors[k]
+            rx, ry, rz = px - ax, py - ay, pz - az
+            w = sums[k]
+            w[0] += ry * fz - rz * fy
+            w[1] += rz * fx - rx * fz
+            w[2] += rx * fy - ry * fx
+            w[3] += fx
+            w[4] += fy
+            w[5] += fz
+        wrenches = [np.array(w) for w in sums]
         for i in range(contact_results.num_hydroelastic_contacts()):
             info = contact_results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
@@ -237,25 +244,23 @@ class StateEstimator:
         c, cdot = self.com()
         ankles, soles = self.ankle_and_sole_points()
         wrenches = self.foot_wrenches(contact_results, ankles)
-        cops = []
+        # each foot's CoP (cop_from_wrench) and the total ZMP (total_zmp), on Python floats:
+        # both wrenches moved to o = (0, 0, h), tau_o = tau + (a - o) x f, summed
+        h, f_min = p.ground_height, p.min_cop_normal_force
+        cops, tx, ty, fz_total = [], 0.0, 0.0, 0.0
         for k in range(2):
-            cop = cop_from_wrench(
-                wrenches[k],
-                ankles[k],
-                plane_height=p.ground_height,
-                min_normal_force=p.min_cop_normal_force,
-            )
-            cops.append(ankles[k][:2].copy() if cop is None else cop)  # no load: under the ankle
-        zmp = total_zmp(
-            wrenches[0],
-            ankles[0],
-            wrenches[1],
-            ankles[1],
-            plane_height=p.ground_height,
-            min_normal_force=p.min_cop_normal_force,
-        )
-        if zmp is None:  # airborne: the CoM ground projection
-            zmp = c[:2].copy()
+            t0, t1, _, f0, f1, f2 = wrenches[k].tolist()
+            ax, ay, az = ankles[k].tolist()
+            d = az - h
+            if f2 > f_min:
+                cops.append(np.array([ax - (t1 + d * f0) / f2, ay + (t0 - d * f1) / f2]))
+            else:  # no load: under the ankle
+                cops.append(np.array([ax, ay]))
+            tx += t0 + (ay * f2 - d * f1)
+            ty += t1 + (d * f0 - ax * f2)
+            fz_total += f2
+        # airborne: the CoM ground projection
+        zmp = np.array([-ty / fz_total, tx / fz_total]) if fz_total > f_min else c[:2].copy()
         return {
             "com": c,
             "com_velocity": cdot,

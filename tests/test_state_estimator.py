@@ -147,6 +147,28 @@ def test_standing_robot_weight_zmp_and_cp():
         elif int(info.bodyA_index()) == left:
             total -= info.contact_force()
     np.testing.assert_allclose(out["left_foot_wrench"][3:], total, atol=1e-9)
+    # and the torques, CoPs and ZMP are the hand-checked helpers' on those contacts
+    ankles = [
+        plant.GetBodyByName(b).EvalPoseInWorld(plant_ctx).translation()
+        for b in (models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY)
+    ]
+    for k, body in enumerate((models.LEFT_FOOT_BODY, models.RIGHT_FOOT_BODY)):
+        index = int(plant.GetBodyByName(body).index())
+        points, forces = [], []
+        for i in range(contact_results.num_point_pair_contacts()):
+            info = contact_results.point_pair_contact_info(i)
+            sign = (int(info.bodyB_index()) == index) - (int(info.bodyA_index()) == index)
+            if sign:
+                points.append(info.contact_point())
+                forces.append(sign * info.contact_force())
+        wrench = wrench_about_point(points, forces, ankles[k])
+        side = ("left", "right")[k]
+        np.testing.assert_allclose(out[f"{side}_foot_wrench"], wrench, atol=1e-9)
+        np.testing.assert_allclose(
+            out[f"{side}_cop"], cop_from_wrench(wrench, ankles[k]), atol=1e-12
+        )
+    zmp = total_zmp(out["left_foot_wrench"], ankles[0], out["right_foot_wrench"], ankles[1])
+    np.testing.assert_allclose(out["zmp"], zmp, atol=1e-12)
     # the measured sole points are the model's l_sole / r_sole frames (defined in the URDF)
     soles = [
         plant.GetFrameByName(name).CalcPoseInWorld(plant_ctx).translation()[:2]
