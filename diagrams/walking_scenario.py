@@ -68,9 +68,9 @@ def _default_mpc() -> CpMpcParams:
 
 
 def walking_plant_config() -> MultibodyPlantConfig:
-    """Drake's MultibodyPlantConfig of the walking runs: SAP at 1 ms (the joint PD and the
-    control chain at 1 kHz); every other field at Drake's default."""
-    return MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap")
+    """Drake's MultibodyPlantConfig of the walking runs: SAP at 2 ms (the joint PD and the
+    control chain at 500 Hz); every other field at Drake's default."""
+    return MultibodyPlantConfig(time_step=2e-3, discrete_contact_approximation="sap")
 
 
 def _default_zmp() -> ZmpControllerParams:
@@ -85,7 +85,7 @@ class WalkingScenario(Scenario):
     """Everything a whole-body walking run needs (see the module docstring)."""
 
     name: str = "walk_in_place"
-    # Drake's plant settings, as the station's but at a 1 ms step: the plant step is the
+    # Drake's plant settings, as the station's but at a 2 ms step: the plant step is the
     # control period unless control_period says otherwise (the paper's 2 kHz: time_step
     # 0.0005; the comparison in docs/decisions.md#rates)
     plant_config: MultibodyPlantConfig = field(default_factory=walking_plant_config)
@@ -112,7 +112,8 @@ class WalkingScenario(Scenario):
     # desired-CoM integrator, whole-body IK): a whole number of plant steps; None = the plant
     # step (plant_config.time_step). The slower blocks' periods are multiples of it.
     control_period: float | None = None
-    log_period: float = 0.005  # [s] period of the signal log (npz)
+    # [s] period of the signal log (npz): a whole number of the 0.5, 1 and 2 ms control periods
+    log_period: float = 0.004
     # a run that did not fall still counts as a fall if at its end the measured CP is farther
     # than this outside the support region (the robot is about to fall) [m]
     final_cp_tolerance: float = 0.02

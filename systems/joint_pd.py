@@ -1,13 +1,13 @@
 """Joint PD control with gravity torque compensation (paper Sec. III, "the desired joint angles
 are controlled using the joint PD control with gravity torque compensation"), at the plant rate
-(the MultibodyPlant time step: 1 ms in the walking runs, 0.5 ms standing).
+(the MultibodyPlant time step: 2 ms in the walking runs, 0.5 ms standing).
 
     u = Kp (q_des - q) + Kd (v_des - v) + u_g,     |u| <= effort limit
 
 The PD part runs inside the plant as Drake PD-controlled joint actuators
 (``JointActuator.set_controller_gains``, desired state on the plant's ``desired_state`` input).
 SAP integrates those terms implicitly, so the stiff published gains (Kp ~ 2000 N m/rad on
-links with reflected rotor inertia) are stable at 0.5 and 1 ms, where an explicit torque law fed
+links with reflected rotor inertia) are stable at 0.5, 1 and 2 ms, where an explicit torque law fed
 back through the actuation port would be computed from the previous step's state.
 
 The feed-forward u_g comes from :class:`GravityCompensation` (an on-demand output, no state):

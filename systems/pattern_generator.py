@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from systems.capture_point import (
     integrate_com_linear_cp,
@@ -432,17 +432,42 @@ class WalkingPatternGenerator(LeafSystem):
             self.core.params.update_period, 0.0, self._do_update
         )
         deps = {self.time_ticket(), self.all_state_ticket()}
-        for name, size, fn in [
-            ("gait_phase", GAIT_PHASE_SIZE, lambda st, t: self.core.gait_phase(st, t)),
-            ("cp_reference", 2, lambda st, t: self.core.evaluate(st, [t])[1][0]),
-            ("zmp_reference", 2, lambda st, t: self.core.evaluate(st, [t])[0][0]),
-            ("com_reference", 2, lambda st, t: self.core.com_at(st, t)),
-            ("com_velocity_reference", 2, self._com_velocity),
-            ("support_polygon", 4, lambda st, t: self.core.support_polygon(st, t, geometry)),
-            ("foot_positions", 4, lambda st, t: np.concatenate(self.core.feet(st, t))),
-        ]:
+        # (p_ref, xi_ref) at the context's time, once per time and state: three outputs read it
+        self._reference = self.DeclareCacheEntry(
+            "ZMP and CP reference",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make((np.zeros(2), np.zeros(2))),
+                calc=self._calc_reference,
+            ),
+            deps,
+        )
+        outputs = [  # (name, size, calc, prerequisites) in port order
+            ("gait_phase", GAIT_PHASE_SIZE, self._make_calc(self.core.gait_phase), deps),
+            ("cp_reference", 2, self._make_reference_calc(1), {self._reference.ticket()}),
+            ("zmp_reference", 2, self._make_reference_calc(0), {self._reference.ticket()}),
+            ("com_reference", 2, self._make_calc(self.core.com_at), deps),
+            (
+                "com_velocity_reference",
+                2,
+                self._calc_com_velocity,
+                deps | {self._reference.ticket()},
+            ),
+            (
+                "support_polygon",
+                4,
+                self._make_calc(lambda st, t: self.core.support_polygon(st, t, geometry)),
+                deps,
+            ),
+            (
+                "foot_positions",
+                4,
+                self._make_calc(lambda st, t: np.concatenate(self.core.feet(st, t))),
+                deps,
+            ),
+        ]
+        for name, size, calc, prerequisites in outputs:
             self.DeclareVectorOutputPort(
-                name, BasicVector(size), self._make_calc(fn), prerequisites_of_calc=deps
+                name, BasicVector(size), calc, prerequisites_of_calc=prerequisites
             )
         self.DeclareAbstractOutputPort(
             "horizon",
@@ -451,8 +476,21 @@ class WalkingPatternGenerator(LeafSystem):
             prerequisites_of_calc=deps,
         )
 
-    def _com_velocity(self, st, t):
-        return self.core.omega * (self.core.evaluate(st, [t])[1][0] - self.core.com_at(st, t))
+    def _calc_reference(self, context, value) -> None:
+        st = context.get_abstract_state(self._state).get_value()
+        p, xi = self.core.evaluate(st, [context.get_time()])
+        value.set_value((p[0], xi[0]))
+
+    def _make_reference_calc(self, index: int):
+        def calc(context, output):
+            output.SetFromVector(self._reference.Eval(context)[index])
+
+        return calc
+
+    def _calc_com_velocity(self, context, output) -> None:
+        st = context.get_abstract_state(self._state).get_value()
+        xi = self._reference.Eval(context)[1]
+        output.SetFromVector(self.core.omega * (xi - self.core.com_at(st, context.get_time())))
 
     def _make_calc(self, fn):
         def calc(context, output):

@@ -278,6 +278,7 @@ def test_rates_must_be_whole_multiples_of_the_plant_step(overrides, says):
 def test_control_period_defaults_to_the_plant_step():
     s = WalkingScenario()
     assert s.tick() == s.plant_config.time_step
+    s.plant_config.time_step = 0.001  # (so that the 2 ms stepping period is a multiple)
     s.control_period = 2 * s.plant_config.time_step
     s.log_period = 10 * s.plant_config.time_step  # a whole number of control periods
     s.validate()

@@ -4,7 +4,7 @@
 name: walk_in_place
 method: !ProposedDsp {}          # proposed method (eq. (7), 500:1:1000) with the DSP scaler (eq. (8))
 plant_config:                  # Drake MultibodyPlantConfig
-  time_step: 0.001             # [s] plant step = control period: joint PD and chain at 1 kHz
+  time_step: 0.002             # [s] plant step = control period: joint PD and chain at 500 Hz
                                # (the paper's 2 kHz: 0.0005; docs/decisions.md#rates)
   discrete_contact_approximation: sap
 simulator_config:              # Drake SimulatorConfig
@@ -33,5 +33,5 @@ recording:
   markers: true                # CoM, measured CP, desired/measured ZMP, steps, push arrow
 run_to_walk_end: true          # simulate to the end of the walk + stand_after_walk
 stand_after_walk: 1.0          # [s]
-log_period: 0.005              # [s] signal log (npz)
+log_period: 0.004              # [s] signal log (npz): a whole number of the control period
 output_dir: out

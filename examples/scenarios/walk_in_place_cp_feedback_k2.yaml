@@ -11,7 +11,7 @@ cp_feedback:
   gain_x: 2.0                  # [-] K_x (default 2.2, published 1.4)
   gain_y: 2.0                  # [-] K_y (default 2.2, published 1.3)
 plant_config:                  # Drake MultibodyPlantConfig
-  time_step: 0.001             # [s] plant step = control period: joint PD and chain at 1 kHz
+  time_step: 0.002             # [s] plant step = control period: joint PD and chain at 500 Hz
                                # (the paper's 2 kHz: 0.0005; docs/decisions.md#rates)
   discrete_contact_approximation: sap
 simulator_config:              # Drake SimulatorConfig
@@ -40,5 +40,5 @@ recording:
   markers: true                # CoM, measured CP, desired/measured ZMP, steps, push arrow
 run_to_walk_end: true          # simulate to the end of the walk + stand_after_walk
 stand_after_walk: 1.0          # [s]
-log_period: 0.005              # [s] signal log (npz)
+log_period: 0.004              # [s] signal log (npz): a whole number of the control period
 output_dir: out
