@@ -153,6 +153,7 @@ def add_balance_loop(builder, *, scenario, com_height: float) -> BalanceLoop:
         c(gen.GetOutputPort("gait_phase"), dst.GetInputPort("gait_phase"))
     c(balance.GetOutputPort("footstep_displacement"), step.GetInputPort("footstep_displacement"))
     c(balance.GetOutputPort("cp_end_of_ssp"), step.GetInputPort("cp_end_of_ssp"))
+    c(gen.GetOutputPort("plan_cp_offset"), step.GetInputPort("plan_cp_offset"))
     for dst in (gen, dsp):
         c(step.GetOutputPort("step_update"), dst.GetInputPort("step_update"))
     c(step.GetOutputPort("optimal_step"), dsp.GetInputPort("optimal_step"))

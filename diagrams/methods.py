@@ -35,7 +35,9 @@ class _MethodFields:
     balance: ClassVar[str] = "cp_mpc"  # balance block, one of BALANCE_BLOCKS
     footstep_adjustment: bool = True  # [-] footstep displacements dF in the balance MPC
     stepping: bool = True  # [-] eq. (7) on; False: fixed footsteps at the nominal timing
-    stepping_nominal: str = "mpc"  # "mpc": F_ref,1 + dF_1, xi_T - F_nom; "plan": [24]
+    # "mpc": F_ref,1 + dF_1, xi_T - F_nom; "pattern": [24], F_ref,1 and the walking pattern's
+    # CP offset; "plan": [24] with its closed-form offset of a gait without DSP
+    stepping_nominal: str = "mpc"
     # [-] w_F, w_tau, w_b of eq. (7) (the same w_F and w_b on x and y)
     stepping_weights: list[float] = field(default_factory=lambda: list(PAPER_WEIGHTS))
     dsp_scaler: bool = False  # [-] the DSP scaler of eq. (8)
@@ -68,7 +70,7 @@ class CpMpcKhadiv(_MethodFields):
 
     name: ClassVar[str] = "cpmpc_khadiv"
     footstep_adjustment: bool = False  # [-]
-    stepping_nominal: str = "plan"  # [-]
+    stepping_nominal: str = "pattern"  # [-]
     stepping_weights: list[float] = field(default_factory=lambda: list(KHADIV_WEIGHTS))  # [-]
 
 
@@ -79,7 +81,7 @@ class CpFeedbackKhadiv(_MethodFields):
     name: ClassVar[str] = "cp_feedback_khadiv"
     balance: ClassVar[str] = "cp_feedback"
     footstep_adjustment: bool = False  # [-] (the CP feedback has no dF)
-    stepping_nominal: str = "plan"  # [-]
+    stepping_nominal: str = "pattern"  # [-]
     stepping_weights: list[float] = field(default_factory=lambda: list(KHADIV_WEIGHTS))  # [-]
 
 

@@ -70,7 +70,7 @@ def main(argv=None) -> None:
     ap.add_argument("--scenario-text", default=None, help="YAML overrides of the scenario")
     ap.add_argument(
         "--stepping-nominal",
-        choices=("plan", "mpc"),
+        choices=("plan", "pattern", "mpc"),
         default=None,
         help="override the methods' nominal source of eq. (7) (default: each method's own)",
     )

@@ -23,7 +23,11 @@ acts on the same foot whichever foot supports SSP 1.
 
 Measured landings (optional input ``measured_foot_positions``, 4: left x, y, right x, y of the
 soles, from the state estimator): once the swing foot of SSP k is more than
-``measured_landing_threshold`` off its planned landing during the DSP after SSP k (a swing leg
+``measured_landing_threshold`` off its planned landing during the DSP after SSP k, and has
+carried more than ``early_touchdown_force`` for ``early_touchdown_hold`` (when
+``foot_normal_forces`` is connected: a foot still in the air, or one that hit the ground and
+bounced off, has not landed, and following it would make its own IK target chase it; option
+``measured_landing_needs_load``) (a swing leg
 that lagged the plan after a push comes down 5-9 cm short of F_des and may still slide), the
 landing of SSP k follows the measured foot for the rest of that DSP, and later footholds are
 re-based on it. The ZMP bounds,
@@ -93,6 +97,11 @@ class PatternGeneratorParams:
     # compliance, which the stance leg takes back when loaded (measured: landings within
     # 3.6 mm of F_des this way, 5-10 mm when every landing is re-based on the measured one)
     measured_landing_threshold: float = 0.015
+    # True: a landing is measured only once its foot has carried more than
+    # early_touchdown_force for early_touchdown_hold (input foot_normal_forces, when
+    # connected); False: from the start of the DSP, also while the foot is still in the air
+    # (its IK target then follows the foot it should steer)
+    measured_landing_needs_load: bool = True
     # True: an SSP ends as soon as its swing foot carries more than early_touchdown_force
     # (input foot_normal_forces, when connected) once early_touchdown_phase of its T_ssp has
     # passed, and its landing then follows the measured foot; False: the SSP runs to T_ssp
@@ -144,8 +153,10 @@ class PatternState:
         self.com_time = float(com_time)
         self.measured_landings = -1  # the SSP whose landing follows the measured foot
         self.swing_loaded_since = None  # (SSP, time [s]) since when its swing foot is loaded
+        self.landing_loaded_since = None  # (SSP, time [s]) since when its landed foot is loaded
         self._segments = None
         self._starts = None
+        self._plan_offsets = {}  # plan_cp_offset's cache, shared by the copies (keyed)
 
     def __deepcopy__(self, memo):
         out = PatternState(
@@ -156,8 +167,10 @@ class PatternState:
         )
         out.measured_landings = self.measured_landings
         out.swing_loaded_since = self.swing_loaded_since
+        out.landing_loaded_since = self.landing_loaded_since
         out._segments = self._segments
         out._starts = self._starts
+        out._plan_offsets = self._plan_offsets
         return out
 
 
@@ -286,11 +299,21 @@ class WalkingPattern:
             if measured_feet is not None and q >= 0:
                 m = np.asarray(measured_feet, dtype=float)
                 require_finite("measured_foot_positions", m)
-                landed = m[0:2] if new.schedule.support_side[q] < 0 else m[2:4]
+                right_landed = new.schedule.support_side[q] > 0  # left support: right swung
+                landed = m[2:4] if right_landed else m[0:2]
                 miss = np.linalg.norm(landed - new.schedule.landing_pos[q])
+                # a foot still in the air has not landed: measured only once it carries load
+                # (when the forces are connected), so that its target is not the foot itself
+                down = (
+                    normal_forces is None
+                    or not self.params.measured_landing_needs_load
+                    or self._landing_loaded(new, q, t, normal_forces, right_landed)
+                )
                 # a foot that missed keeps being followed through the DSP: it may still be
                 # sliding towards its target when the DSP begins
-                if st.measured_landings == q or miss > self.params.measured_landing_threshold:
+                if st.measured_landings == q or (
+                    down and miss > self.params.measured_landing_threshold
+                ):
                     new.measured_landings = q
                     if self._move_landing(st, new, q, landed):
                         new._segments = None
@@ -325,6 +348,22 @@ class WalkingPattern:
             new._segments = None
         return new
 
+    def _landing_loaded(self, new, q: int, t: float, normal_forces, right: bool) -> bool:
+        """True if the foot that landed after SSP q (the right one if ``right``) has carried
+        more than early_touchdown_force for early_touchdown_hold (an impact that bounces off is
+        not a landing; updates ``new.landing_loaded_since``)."""
+        p = self.params
+        f = np.asarray(normal_forces, dtype=float)
+        require_finite("foot_normal_forces", f)
+        if not (f[1] if right else f[0]) > p.early_touchdown_force:
+            new.landing_loaded_since = None
+            return False
+        since = new.landing_loaded_since
+        if since is None or since[0] != q:
+            since = (q, t)
+        new.landing_loaded_since = since
+        return t - since[1] >= p.early_touchdown_hold - 1e-9
+
     def _touched_down(self, new, q: int, t: float, t_in: float, normal_forces) -> bool:
         """True if the swing foot of SSP q has been loaded for early_touchdown_hold, inside the
         early-touchdown window of the SSP (updates ``new.swing_loaded_since``)."""
@@ -351,6 +390,25 @@ class WalkingPattern:
         if not self.params.rebase_footholds:
             return nom.landing_pos[q].copy()
         return nom.landing_pos[q] + st.schedule.support_pos[q] - nom.support_pos[q]
+
+    def plan_cp_offset(self, st: PatternState, q: int) -> np.ndarray:
+        """The walking pattern's CP offset at the end of SSP q (0-based) for the plan:
+        b = xi_ref(T_q) - F_ref,q with the landing of SSP q on F_ref,q and the footholds after
+        it placed from there (the nominal gait, whatever the landing in force). xi_ref at the
+        end of an SSP depends only on the ZMP after it (the DSP to the landing and the steps
+        that follow), so b does not depend on T_ssp of SSP q. Cached per SSP, F_ref and the
+        timing of the phases after the SSP."""
+        s = st.schedule
+        ref = self.reference_landing(st, q)
+        key = (q, *ref, *s.t_dsp_after[q:], *s.t_ssp[q + 1 :])
+        b = st._plan_offsets.get(key)
+        if b is None:
+            plan = PatternState(schedule=s.copy(), nominal=st.nominal, com=st.com, com_time=0.0)
+            self._move_landing(st, plan, q, ref)
+            xi_end = self._build_segments(plan.schedule)[5]
+            b = xi_end[2 + 2 * q] - ref  # segments: 2 initial, then SSP / DSP per step
+            st._plan_offsets[key] = b
+        return b.copy()
 
     def com_at(self, st: PatternState, t: float):
         _, xi = self.evaluate(st, [st.com_time, t])
@@ -405,7 +463,9 @@ class WalkingPatternGenerator(LeafSystem):
     ``measured_foot_positions`` (4, optional), ``foot_normal_forces`` (2, optional); outputs
     ``gait_phase`` (GAIT_PHASE_SIZE, layout in systems/gait_phase.py), ``cp_reference``,
     ``zmp_reference``, ``com_reference``, ``com_velocity_reference`` (2 each), ``support_polygon``
-    (4), ``foot_positions`` (4) and ``horizon`` (abstract ``MpcHorizon`` for the CP-MPC)."""
+    (4), ``foot_positions`` (4), ``plan_cp_offset`` (2: ``WalkingPattern.plan_cp_offset`` of
+    the SSP in force or upcoming, the nominal CP offset of [24]'s stepping) and ``horizon``
+    (abstract ``MpcHorizon`` for the CP-MPC)."""
 
     def __init__(
         self,
@@ -440,6 +500,7 @@ class WalkingPatternGenerator(LeafSystem):
             ("com_velocity_reference", 2, self._com_velocity),
             ("support_polygon", 4, lambda st, t: self.core.support_polygon(st, t, geometry)),
             ("foot_positions", 4, lambda st, t: np.concatenate(self.core.feet(st, t))),
+            ("plan_cp_offset", 2, self._plan_cp_offset),
         ]:
             self.DeclareVectorOutputPort(
                 name, BasicVector(size), self._make_calc(fn), prerequisites_of_calc=deps
@@ -450,6 +511,12 @@ class WalkingPatternGenerator(LeafSystem):
             self._calc_horizon,
             prerequisites_of_calc=deps,
         )
+
+    def _plan_cp_offset(self, st, t):
+        """plan_cp_offset of the SSP in force or upcoming (the one ``gait_phase`` reports)."""
+        is_ssp, q, _ = self.core.phase_of(st, t)
+        k_next = q if is_ssp else min(q + 1, st.schedule.n_steps - 1)
+        return self.core.plan_cp_offset(st, k_next)
 
     def _com_velocity(self, st, t):
         return self.core.omega * (self.core.evaluate(st, [t])[1][0] - self.core.com_at(st, t))

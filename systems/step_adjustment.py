@@ -10,9 +10,14 @@ Nominal values (``nominal_source``, a constructor argument: the comparison metho
 with the weights, see ``diagrams/methods.py``):
 - "mpc" (the paper, Sec. V-A): F_nom = F_ref,1 + dF_1, b_nom = xi_T - F_nom with xi_T the
   CP-MPC's predicted CP at the end of the SSP; weights 500:1:1000.
-- "plan" (Khadiv et al. [24], the comparison baseline): F_nom = F_ref,1 and Khadiv's periodic
-  offsets for a step d = F_ref,1 - F0 of duration T_nom: b_x = d_x / (e^{wT} - 1),
-  b_y = -d_y / (1 + e^{wT}) (stepping_2022's in-place form); weights 1:5:1000 (KHADIV_WEIGHTS).
+- "pattern" (Khadiv et al. [24], the comparison baseline): F_nom = F_ref,1 and b_nom the CP
+  offset of the nominal gait at the end of the SSP, here the walking pattern's (input
+  ``plan_cp_offset``: xi_ref(T) - F_ref,1 of the plan, DSP included,
+  ``WalkingPattern.plan_cp_offset``); weights 1:5:1000 (KHADIV_WEIGHTS).
+- "plan" ([24]'s closed form of that offset, for a gait without DSP): F_nom = F_ref,1 and
+  Khadiv's periodic offsets for a step d = F_ref,1 - F0 of duration T_nom: b_x = d_x /
+  (e^{wT} - 1), b_y = -d_y / (1 + e^{wT}) (stepping_2022's in-place form). With this gait's
+  0.3 s DSP the pattern's b_y is 0.097 m where this gives 0.029 m.
 
 Freezing: once t >= T_des - t_freeze in an SSP the step location and time are frozen
 (F_fix, T_fix) and held on ``step_update`` until the SSP ends; the QP keeps running and
@@ -52,7 +57,7 @@ STATUS_RELAXED = 4.0  # bit 2: no point met the b bounds (push beyond them), b b
 
 PAPER_WEIGHTS = (500.0, 1.0, 1000.0)  # w_F : w_tau : w_b of the paper's eq. (7) [-]
 KHADIV_WEIGHTS = (1.0, 5.0, 1000.0)  # w_F : w_tau : w_b of [24] as compared in Sec. VI-B [-]
-NOMINAL_SOURCES = ("mpc", "plan")
+NOMINAL_SOURCES = ("mpc", "pattern", "plan")
 
 
 def check_weights(name: str, weights) -> tuple[float, float, float]:
@@ -353,12 +358,18 @@ class SteppingCore:
         x[_STEP_NUMBER] = -1.0
         return x
 
-    def nominals(self, *, support_foot, step_reference, step_displacement, cp_end_of_ssp):
+    def nominals(
+        self, *, support_foot, step_reference, step_displacement, cp_end_of_ssp, plan_cp_offset=None
+    ):
         """(F_nom, b_nom) per ``nominal_source`` (Sec. V-A or [24])."""
         fref = np.asarray(step_reference, float)
         if self.nominal_source == "mpc":
             f_nom = fref + np.asarray(step_displacement, float)
             return f_nom, np.asarray(cp_end_of_ssp, float) - f_nom
+        if self.nominal_source == "pattern":
+            if plan_cp_offset is None:
+                raise ValueError("stepping nominal_source 'pattern' needs plan_cp_offset")
+            return fref, np.asarray(plan_cp_offset, float).copy()
         b_nom = self.qp.khadiv_offset(
             support_foot=support_foot,
             step_reference=fref,
@@ -366,14 +377,27 @@ class SteppingCore:
         )
         return fref, b_nom
 
-    def update(self, state, *, capture_point, gait_phase, step_displacement, cp_end_of_ssp):
-        """One periodic update: solve eq. (7), apply the freeze and the failure fallback."""
-        for name, value, n in (
+    def update(
+        self,
+        state,
+        *,
+        capture_point,
+        gait_phase,
+        step_displacement,
+        cp_end_of_ssp,
+        plan_cp_offset=None,
+    ):
+        """One periodic update: solve eq. (7), apply the freeze and the failure fallback.
+        ``plan_cp_offset`` (2, the walking pattern's) is read by the "pattern" source only."""
+        inputs = [
             ("capture_point", capture_point, 2),
             ("gait_phase", gait_phase, GAIT_PHASE_SIZE),
             ("footstep_displacement", step_displacement, 2),
             ("cp_end_of_ssp", cp_end_of_ssp, 2),
-        ):
+        ]
+        if plan_cp_offset is not None:
+            inputs.append(("plan_cp_offset", plan_cp_offset, 2))
+        for name, value, n in inputs:
             require_length(f"SteppingController.{name}", np.ravel(value), n)
             require_finite(f"SteppingController.{name}", value)
         prev = np.asarray(state, float)
@@ -386,6 +410,7 @@ class SteppingCore:
             step_reference=fref,
             step_displacement=step_displacement,
             cp_end_of_ssp=cp_end_of_ssp,
+            plan_cp_offset=plan_cp_offset,
         )
         new = prev.copy()
         new[_STEP_NUMBER] = step_number
@@ -435,7 +460,9 @@ class SteppingController(LeafSystem):
 
     Inputs: ``capture_point`` (2), ``gait_phase`` (systems/gait_phase.py),
     ``footstep_displacement`` (2: dF_1),
-    ``cp_end_of_ssp`` (2: xi_T). Outputs (read from the state, no feedthrough):
+    ``cp_end_of_ssp`` (2: xi_T), ``plan_cp_offset`` (2: the walking pattern's nominal CP
+    offset; optional, read by the "pattern" nominal source only). Outputs (read from the
+    state, no feedthrough):
     ``step_update`` (3: F_des x,y, T_ssp_des; frozen in the last t_freeze of the SSP),
     ``optimal_step`` (5: F_opt x,y, T_ssp_opt, b_x, b_y), ``stepping_status`` (1: sum of bits
     1 = solve failed, fallback used; 2 = frozen; 4 = b bounds dropped; 0 = solved and free).
@@ -468,6 +495,7 @@ class SteppingController(LeafSystem):
                 ("gait_phase", GAIT_PHASE_SIZE),
                 ("footstep_displacement", 2),
                 ("cp_end_of_ssp", 2),
+                ("plan_cp_offset", 2),
             )
         }
         self.DeclarePeriodicDiscreteUpdateEvent(params.update_period, 0.0, self._update)
@@ -492,11 +520,13 @@ class SteppingController(LeafSystem):
         def read(name):
             return self.get_input_port(self._in[name]).Eval(context)
 
+        offset = self.get_input_port(self._in["plan_cp_offset"])
         new = self.core.update(
             context.get_discrete_state(self._state).value(),
             capture_point=read("capture_point"),
             gait_phase=read("gait_phase"),
             step_displacement=read("footstep_displacement"),
             cp_end_of_ssp=read("cp_end_of_ssp"),
+            plan_cp_offset=offset.Eval(context) if offset.HasValue(context) else None,
         )
         discrete_state.get_mutable_vector(self._state).SetFromVector(new)

@@ -335,3 +335,59 @@ def test_right_first_pattern_is_the_mirrored_left_first_one():
     hz = rc.horizon(rs, 2.12 + 0.2, geom, 75, 0.02)
     np.testing.assert_allclose(hz.df_lb[0], [-0.2, -0.05])
     np.testing.assert_allclose(hz.df_ub[0], [0.2, 0.12])
+
+
+def _periodic_offset_y(omega, t_ssp, t_dsp, half_width):
+    """b_y at the end of an SSP of the in-place gait (feet at +-a, the ZMP moving linearly over
+    the DSP), from periodicity: xi_T of the next SSP is -xi_T."""
+    a, es, ed = half_width, np.exp(omega * t_ssp), np.exp(omega * t_dsp)
+    v_w = -2.0 * a / t_dsp / omega  # ZMP velocity over the DSP / omega
+    xi_t = (a + es * ((a + v_w) * ed - v_w)) / (ed * es + 1.0)  # support foot at +a
+    return xi_t + a  # relative to the landing at -a
+
+
+@pytest.mark.parametrize("t_dsp", [0.3, 0.1, 1e-4])
+def test_the_plans_cp_offset_is_the_periodic_gaits_and_khadivs_without_dsp(t_dsp):
+    core = WalkingPattern(gait=GaitParams(t_dsp=t_dsp), com_height=ZC)
+    st = core.initial_state()
+    w, t_ssp, a = core.omega, core.gait.t_ssp, core.gait.foot_y
+    expected = _periodic_offset_y(w, t_ssp, t_dsp, a)
+    for q in range(3, 9):  # the middle of the walk (the end is 5 steps away: 1e-5 m)
+        sign = 1.0 if core.nominal.support_side[q] > 0 else -1.0
+        np.testing.assert_allclose(core.plan_cp_offset(st, q), [0.0, sign * expected], atol=1e-5)
+    if t_dsp < 1e-3:  # [24]'s closed form for a gait without DSP: -d_y / (1 + e^{wT})
+        np.testing.assert_allclose(expected, 2 * a / (1 + np.exp(w * t_ssp)), rtol=1e-3)
+    # the landing in force does not change it: it is the plan's
+    moved = core.update(st, core.nominal.ssp_start_time(4) + 0.1, step_update=[0.05, 0.0, t_ssp])
+    np.testing.assert_allclose(core.plan_cp_offset(moved, 3), core.plan_cp_offset(st, 3))
+
+
+def test_a_landing_is_measured_once_its_foot_carries_load(core):
+    st = core.initial_state()
+    t, end5 = 0.0, core.nominal.ssp_start_time(5) + core.nominal.t_ssp[4]
+    while t < end5 - 1e-9:  # walk to the end of SSP 5 (left support: the right foot lands)
+        t = round(t + 0.002, 6)
+        st = core.update(st, t)
+    t = round(t + 0.002, 6)
+    planned = st.schedule.landing_pos[4].copy()
+    left = st.schedule.support_pos[4]
+    feet = [*left, *(planned + [0.03, 0.0])]  # 3 cm past the plan
+    air = core.update(st, t, measured_feet=feet, normal_forces=[900.0, 20.0])
+    np.testing.assert_allclose(air.schedule.landing_pos[4], planned)  # still in the air
+    hit = core.update(st, t, measured_feet=feet, normal_forces=[700.0, 300.0])
+    np.testing.assert_allclose(hit.schedule.landing_pos[4], planned)  # loaded, not for 10 ms
+    bounced = core.update(hit, round(t + 0.002, 6), measured_feet=feet, normal_forces=[900, 0])
+    down = bounced
+    for i in range(6):  # loaded from t_down on: measured after early_touchdown_hold (10 ms)
+        t_i = round(t + 0.004 + 0.002 * i, 6)
+        down = core.update(down, t_i, measured_feet=feet, normal_forces=[700.0, 300.0])
+        if i < 5:
+            np.testing.assert_allclose(down.schedule.landing_pos[4], planned)
+    np.testing.assert_allclose(down.schedule.landing_pos[4], feet[2:])
+    loose = WalkingPattern(
+        gait=GaitParams(),
+        com_height=ZC,
+        params=PatternGeneratorParams(measured_landing_needs_load=False),
+    )
+    either = loose.update(st, t, measured_feet=feet, normal_forces=[900.0, 20.0])
+    np.testing.assert_allclose(either.schedule.landing_pos[4], feet[2:])
