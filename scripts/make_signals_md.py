@@ -85,6 +85,8 @@ MEANING = {
     "support_polygon": "support box x_min, x_max, y_min, y_max [m] (no margins)",
     "pattern_generator.foot_positions": "planned feet, " + FEET_XY + " (a swinging foot "
     "reports its landing)",
+    "plan_cp_offset": "b_nom of [24]: the plan's xi_ref(T) - F_ref,1 of the SSP in force or "
+    "upcoming, x, y [m]",
     "horizon": "abstract: MpcHorizon (xi_ref, p_ref, ZMP and dF bounds, S_f over N samples)",
     # balance blocks (systems/cp_mpc.py, systems/cp_feedback.py, systems/zmp_mpc.py)
     "desired_zmp": "P_0, the ZMP to realise now, x, y [m]",

@@ -13,8 +13,16 @@ T_ssp^opt from the stepping controller, eq. (7), changing during the swing.
 - z: cubic up to the apex and cubic down to the ground (the published profile, apex 0.055 m),
   as a function of a normalised phase s in [0, 1], s = t / T_ssp nominally, run over
   s in [0, touchdown_phase]: with touchdown_phase < 1 the height reference is on the ground,
-  at rest, for the last part of the SSP. x, y reach F_des at horizontal_phase T_ssp (at least
-  retarget_lock_time after a re-target) and hold. Both default to 1 (the published timing).
+  at rest, for the last part of the SSP. x, y reach F_des at horizontal_phase T_ssp or
+  horizontal_lead_time before T_ssp, whichever is earlier (at least retarget_lock_time after a
+  re-target), and hold. All three default to the published timing (1, 1 and 0 s).
+  horizontal_lead_time = the stepping controller's freeze time, 0.1 s (after which F_des
+  does not move) leaves the leg the last 0.1 s of the swing to settle on F_des; measured on
+  the whole-body walk in place without a push, methods 3 and 4 (whose F_des moves 30-95 mm in
+  the last 0.3 s of the SSP) then land within 16.3 and 9.8 mm instead of 33.1 and 29.9 mm,
+  the proposed method within 9.1 mm instead of 5.3 mm, and in the paper's Fig. 3(a) push the
+  proposed method survives but steps back to x = -0.354 m (dF_1 on its -0.2 m bound for two
+  steps) instead of -0.157 m (docs/decisions.md, "Method 2's landings"), so it is off.
   Measured (whole-body walk in place, 14 steps): with the joint PD's inertial feed-forward
   (systems/joint_pd.py) the feet land within 3.6 mm of F_des at the published timing (17-22 mm
   without it). Without the feed-forward, touchdown_phase 0.9 lands within 8 mm, but the
@@ -86,6 +94,11 @@ class SwingFootParams:
     # -, fraction of T_ssp at which x, y reach F_des (zero velocity; held from there), 1 = at
     # T_ssp; <= touchdown_phase, so the foot does not touch down while it still moves sideways
     horizontal_phase: float = 1.0
+    # s, x, y reach F_des at the latest this long before T_ssp; 0 = x, y to T_ssp (the
+    # published timing). The stepping controller's freeze_time (0.1 s) would leave the last
+    # part of the swing to lower the foot onto a target that no longer moves (measured in the
+    # module docstring: the baselines land closer, the proposed method's Fig. 3(a) changes)
+    horizontal_lead_time: float = 0.0
     stance_z: float = 0.0  # m, z of the foot reference point when the foot is on the ground
     foot_yaw: float = 0.0  # rad, yaw of both feet (held)
     retarget_lock_time: float = 0.02  # s, no re-targeting when less than this is left of the SSP
@@ -100,6 +113,9 @@ class SwingFootParams:
         require_in_range(f"{prefix}.touchdown_phase", self.touchdown_phase, 0.5, 1.0)
         require_in_range(
             f"{prefix}.horizontal_phase", self.horizontal_phase, 0.5, self.touchdown_phase
+        )
+        require_in_range(
+            f"{prefix}.horizontal_lead_time", self.horizontal_lead_time, 0.0, 0.3, unit="s"
         )
         require_in_range(f"{prefix}.stance_z", self.stance_z, 0.0, 0.5, unit="m")
         require_in_range(f"{prefix}.foot_yaw", self.foot_yaw, -np.pi, np.pi, unit="rad")
@@ -302,10 +318,12 @@ class SwingFootCore:
         return x
 
     def _xy_end(self, x) -> float:
-        """End time of the x, y segment: horizontal_phase T_ssp, but at least
-        retarget_lock_time after the segment's start (and at most T_ssp)."""
+        """End time of the x, y segment: horizontal_phase T_ssp or T_ssp -
+        horizontal_lead_time, whichever is earlier, but at least retarget_lock_time after the
+        segment's start (and at most T_ssp)."""
         p = self.params
-        return min(max(p.horizontal_phase * x[_I.T], x[_I.T0] + p.retarget_lock_time), x[_I.T])
+        end = min(p.horizontal_phase * x[_I.T], x[_I.T] - p.horizontal_lead_time)
+        return min(max(end, x[_I.T0] + p.retarget_lock_time), x[_I.T])
 
     def _height(self, x, s):
         """z, dz/ds, d2z/ds2 at phase s: the height profile run over s in [0, touchdown_phase]

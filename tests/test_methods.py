@@ -32,8 +32,8 @@ FIG3A_PUSH = Push(
 EXPECTED = {
     "proposed": ("cp_mpc", True, True, "mpc", PAPER_WEIGHTS, False),
     "proposed_dsp": ("cp_mpc", True, True, "mpc", PAPER_WEIGHTS, True),
-    "cpmpc_khadiv": ("cp_mpc", False, True, "plan", KHADIV_WEIGHTS, False),
-    "cp_feedback_khadiv": ("cp_feedback", None, True, "plan", KHADIV_WEIGHTS, False),
+    "cpmpc_khadiv": ("cp_mpc", False, True, "pattern", KHADIV_WEIGHTS, False),
+    "cp_feedback_khadiv": ("cp_feedback", None, True, "pattern", KHADIV_WEIGHTS, False),
     "zmp_mpc_stepping": ("zmp_mpc", True, True, "mpc", PAPER_WEIGHTS, False),
     "no_stepping": ("cp_mpc", False, False, None, None, False),
 }

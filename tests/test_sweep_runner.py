@@ -198,7 +198,7 @@ def test_apply_method_sets_the_method_and_keeps_the_shared_parameters():
     base = LipmScenario()
     m2 = apply_method(base, "cpmpc_khadiv")
     assert type(m2.method) is METHOD_CLASSES["cpmpc_khadiv"] and not m2.method.footstep_adjustment
-    assert m2.method.stepping_nominal == "plan"
+    assert m2.method.stepping_nominal == "pattern"
     assert tuple(m2.method.stepping_weights) == KHADIV_WEIGHTS
     assert type(base.method) is METHOD_CLASSES["proposed"]  # the base scenario is untouched
     assert m2.stepping == base.stepping and m2.mpc == base.mpc

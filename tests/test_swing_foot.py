@@ -36,7 +36,9 @@ def run_swing(core, schedule, n_end):
 
 def test_nominal_swing_end_points_and_apex():
     # the published timing: height profile and x, y both over the whole SSP
-    p = SwingFootParams(apex_height=0.06, touchdown_phase=1.0, horizontal_phase=1.0)
+    p = SwingFootParams(
+        apex_height=0.06, touchdown_phase=1.0, horizontal_phase=1.0, horizontal_lead_time=0.0
+    )
     core = SwingFootCore(params=p)
     target, T = np.array([0.08, -0.14]), 0.6
     ts, _, ev = run_swing(core, lambda t: (target, T), int(round(T / DT)))
@@ -65,7 +67,9 @@ def test_early_horizontal_stop_then_vertical_descent_to_rest():
     hold; z peaks at 0.45 T, comes down vertically and is on the ground at rest from 0.9 T
     to T (the lagging leg touches down before the DSP, not while moving sideways)."""
     f_xy, f_z, T, target = 0.85, 0.9, 0.6, np.array([0.06, -0.15])
-    p = SwingFootParams(apex_height=0.06, touchdown_phase=f_z, horizontal_phase=f_xy)
+    p = SwingFootParams(
+        apex_height=0.06, touchdown_phase=f_z, horizontal_phase=f_xy, horizontal_lead_time=0.0
+    )
     ts, _, ev = run_swing(SwingFootCore(params=p), lambda t: (target, T), int(round(T / DT)))
     pos, vel = ev[:, 10:13], ev[:, 14:17]
     i_xy, i_apex, i_z = (int(round(f * T / DT)) for f in (f_xy, f_z / 2, f_z))
@@ -80,6 +84,21 @@ def test_early_horizontal_stop_then_vertical_descent_to_rest():
     np.testing.assert_allclose(vel[i_z:, 2], 0.0, atol=1e-9)
     fd = (pos[2:] - pos[:-2]) / (2 * DT)  # the velocities are the derivative of position
     np.testing.assert_allclose(fd, vel[1:-1], atol=3e-3)
+
+
+def test_x_y_reach_f_des_the_lead_time_before_t_ssp_and_a_late_retarget_too():
+    """horizontal_lead_time 0.1 s (the stepping freeze): x, y at rest on F_des from T - 0.1 s,
+    also after a re-target 0.35 s into the swing; z still comes down at T."""
+    lead, T = 0.1, 0.6
+    old, new = np.array([0.06, -0.15]), np.array([0.03, -0.13])
+    core = SwingFootCore(params=SwingFootParams(horizontal_lead_time=lead))
+    ts, _, ev = run_swing(core, lambda t: (new if t >= 0.35 else old, T), int(round(T / DT)))
+    pos, vel = ev[:, 10:13], ev[:, 14:17]
+    i_xy = int(round((T - lead) / DT))
+    assert np.linalg.norm(pos[i_xy - 20, :2] - new) > 1e-5  # 10 ms before: not there yet
+    np.testing.assert_allclose(pos[i_xy:, :2], np.tile(new, (len(ts) - i_xy, 1)), atol=1e-12)
+    np.testing.assert_allclose(vel[i_xy:, :2], 0.0, atol=1e-9)
+    assert pos[i_xy, 2] > 1e-3 and pos[-1, 2] == pytest.approx(0.0, abs=1e-12)
 
 
 def test_velocity_output_is_the_derivative_of_position():
@@ -297,7 +316,7 @@ def test_feet_on_the_ground_follow_the_footholds_at_the_rate_limit():
 
 
 def test_a_swing_ended_early_lands_where_it_was_commanded():
-    core = SwingFootCore(params=SwingFootParams(foothold_follow_speed=0.0))
+    core = SwingFootCore(params=SwingFootParams(foothold_follow_speed=0.0, horizontal_lead_time=0))
     target, T = np.array([0.08, -0.14]), 0.6
     n_end = int(round(0.45 / DT))  # the SSP ends at 0.45 s of 0.6 s (early touchdown)
     x = core.initial_state()

@@ -84,13 +84,13 @@ def test_the_criterion_fails_a_push_the_robot_cannot_take(caplog):
     assert not check.passed
 
 
-# measured after the tuning rule (scripts/tune_methods.py): these walk the 14 steps but land
-# 30-52 mm off F_des, because their F_des moves in the last 0.3 s of every SSP and the swing
-# leg trails the late re-target (docs/decisions.md, "Method 2's landings")
+# measured after the tuning rule (scripts/tune_methods.py), with [24]'s b_nom from the walking
+# pattern and landings measured once the foot is down: these walk the 14 steps but land 30-33
+# mm off F_des, because their F_des moves late in every SSP and their feet come down on time,
+# off the swing command (docs/decisions.md, "Method 2's landings")
 LANDS_LATE = {
-    "cpmpc_khadiv": "[24]'s 1:5:1000 moves F_des 24-31 mm late in every SSP: 49 mm",
-    "cp_feedback_khadiv": "[24]'s 1:5:1000 as method 2, at K = 2.2: 52 mm",
-    "zmp_mpc_stepping": "its stepping moves F_des late as method 2's, at w_f = 100: 34 mm",
+    "cp_feedback_khadiv": "F_des moves up to 65 mm in the last 0.3 s, at K = 2.2: 33 mm",
+    "zmp_mpc_stepping": "F_des moves up to 37 mm in the last 0.3 s, at w_f = 100: 30 mm",
 }
 WHOLE_BODY = [
     pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=LANDS_LATE[m]))
