@@ -20,7 +20,7 @@ T_ssp^opt from the stepping controller, eq. (7), changing during the swing.
   does not move) leaves the leg the last 0.1 s of the swing to settle on F_des; measured on
   the whole-body walk in place without a push, methods 3 and 4 (whose F_des moves 30-95 mm in
   the last 0.3 s of the SSP) then land within 16.3 and 9.8 mm instead of 33.1 and 29.9 mm,
-  the proposed method within 9.1 mm instead of 5.3 mm, and in the paper's Fig. 3(a) push the
+  the proposed method within 9.1 mm instead of 4.0 mm, and in the paper's Fig. 3(a) push the
   proposed method survives but steps back to x = -0.354 m (dF_1 on its -0.2 m bound for two
   steps) instead of -0.157 m (docs/decisions.md, "Method 2's landings"), so it is off.
   Measured (whole-body walk in place, 14 steps): with the joint PD's inertial feed-forward
