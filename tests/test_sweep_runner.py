@@ -313,7 +313,10 @@ def test_wholebody_trials_branched_from_snapshot_equal_full_simulation():
     assert again_log.shape == first_log.shape
     assert np.max(np.abs(again_log - first_log)) < 1e-9  # the same run, to round-off
     assert again.summary["max_cp_error"] == pytest.approx(first.summary["max_cp_error"], rel=1e-9)
-    assert first.summary["fall_time"] == pytest.approx(full.summary["fall_time"], abs=2e-3)
+    # the branch equals the full run to round-off, which can move the detected fall by one
+    # plant step (measured: one 2 ms step)
+    step = scenario.plant_config.time_step
+    assert first.summary["fall_time"] == pytest.approx(full.summary["fall_time"], abs=1.5 * step)
     assert first.summary["max_cp_error"] == pytest.approx(full.summary["max_cp_error"], rel=0.02)
     assert other.summary["fall_time"] != first.summary["fall_time"]  # the push was swapped
 
