@@ -85,12 +85,12 @@ def test_the_criterion_fails_a_push_the_robot_cannot_take(caplog):
 
 
 # measured after the tuning rule (scripts/tune_methods.py), with [24]'s b_nom from the walking
-# pattern and landings measured once the foot is down: these walk the 14 steps but land 30-33
-# mm off F_des, because their F_des moves late in every SSP and their feet come down on time,
+# pattern and landings measured once the foot is down, at the 2 ms default: methods 2 and 3 pass
+# the full criterion (17.9 and 23.6 mm, 12/12 pushes); method 4 walks the 14 steps but lands
+# 30.7 mm off F_des, because its F_des moves late in every SSP and its feet come down on time,
 # off the swing command (docs/decisions.md, "Method 2's landings")
 LANDS_LATE = {
-    "cp_feedback_khadiv": "F_des moves up to 65 mm in the last 0.3 s, at K = 2.2: 33 mm",
-    "zmp_mpc_stepping": "F_des moves up to 37 mm in the last 0.3 s, at w_f = 100: 30 mm",
+    "zmp_mpc_stepping": "F_des moves up to 37 mm in the last 0.3 s, at w_f = 100: 30.7 mm",
 }
 WHOLE_BODY = [
     pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=LANDS_LATE[m]))
