@@ -198,6 +198,7 @@ class GravityCompensationCore:
         # m J_com^T a - tau_g, without the O(n^2) CoM Jacobian
         self._gravity_forces = MultibodyForces(plant)
         self._vdot = np.zeros(plant.num_velocities())
+        self._floating = self.base_rows.stop > self.base_rows.start
         self._base_linear = slice(self.base_rows.start + 3, self.base_rows.stop)
         self.foot_frames = [plant.GetBodyByName(n).body_frame() for n in foot_body_names]
         self.sole_points = [np.asarray(p, dtype=float).reshape(3) for p in sole_centre_in_foot]
@@ -251,7 +252,7 @@ class GravityCompensationCore:
         plant.SetPositions(self.context, q)
         if com_acceleration is None or not np.any(com_acceleration):
             tau_g = plant.CalcGravityGeneralizedForces(self.context)
-        elif self._base_linear.stop:  # tau_g - m J_com^T a = -(M vdot - tau_g), v = 0
+        elif self._floating:  # tau_g - m J_com^T a = -(M vdot - tau_g), v = 0
             self._vdot[self._base_linear] = com_acceleration
             plant.CalcForceElementsContribution(self.context, self._gravity_forces)
             tau_g = -plant.CalcInverseDynamics(self.context, self._vdot, self._gravity_forces)

@@ -84,12 +84,12 @@ def cop_from_wrench(
     p_x = a_x - (tau_y + d f_x) / f_z,  p_y = a_y + (tau_x - d f_y) / f_z.
     Returns None when f_z <= min_normal_force (no CoP exists).
     """
-    tau, f = np.asarray(wrench[:3], dtype=float), np.asarray(wrench[3:], dtype=float)
-    a = np.asarray(about_point, dtype=float)
-    if not f[2] > min_normal_force:
+    t0, t1, _, f0, f1, f2 = np.asarray(wrench, dtype=float).tolist()  # floats: every tick
+    ax, ay, az = np.asarray(about_point, dtype=float).tolist()
+    if not f2 > min_normal_force:
         return None
-    d = a[2] - plane_height
-    return np.array([a[0] - (tau[1] + d * f[0]) / f[2], a[1] + (tau[0] - d * f[1]) / f[2]])
+    d = az - plane_height
+    return np.array([ax - (t1 + d * f0) / f2, ay + (t0 - d * f1) / f2])
 
 
 def cop_from_point_forces(points, forces, *, plane_height: float = 0.0):
@@ -112,12 +112,20 @@ def total_zmp(
     plane_height: float = 0.0,
     min_normal_force: float = 1e-6,
 ):
-    """ZMP (2) of both feet: both wrenches moved to one point, summed, then their CoP."""
-    origin = np.array([0.0, 0.0, plane_height])
-    w = shift_wrench(left_wrench, left_point, origin) + shift_wrench(
-        right_wrench, right_point, origin
-    )
-    return cop_from_wrench(w, origin, plane_height=plane_height, min_normal_force=min_normal_force)
+    """ZMP (2) of both feet: both wrenches moved to o = (0, 0, plane_height)
+    (tau_o = tau + (a - o) x f, as `shift_wrench`), summed, then their CoP (None below
+    min_normal_force). On Python floats: it runs every tick."""
+    tx, ty, fz = 0.0, 0.0, 0.0
+    for wrench, point in ((left_wrench, left_point), (right_wrench, right_point)):
+        t0, t1, _, f0, f1, f2 = np.asarray(wrench, dtype=float).tolist()
+        ax, ay, az = np.asarray(point, dtype=float).tolist()
+        d = az - plane_height
+        tx += t0 + (ay * f2 - d * f1)
+        ty += t1 + (d * f0 - ax * f2)
+        fz += f2
+    if not fz > min_normal_force:
+        return None
+    return np.array([-ty / fz, tx / fz])
 
 
 # ---- reading the plant ----------------------------------------------------------------------
@@ -244,23 +252,16 @@ class StateEstimator:
         c, cdot = self.com()
         ankles, soles = self.ankle_and_sole_points()
         wrenches = self.foot_wrenches(contact_results, ankles)
-        # each foot's CoP (cop_from_wrench) and the total ZMP (total_zmp), on Python floats:
-        # both wrenches moved to o = (0, 0, h), tau_o = tau + (a - o) x f, summed
         h, f_min = p.ground_height, p.min_cop_normal_force
-        cops, tx, ty, fz_total = [], 0.0, 0.0, 0.0
+        cops = []
         for k in range(2):
-            t0, t1, _, f0, f1, f2 = wrenches[k].tolist()
-            ax, ay, az = ankles[k].tolist()
-            d = az - h
-            if f2 > f_min:
-                cops.append(np.array([ax - (t1 + d * f0) / f2, ay + (t0 - d * f1) / f2]))
-            else:  # no load: under the ankle
-                cops.append(np.array([ax, ay]))
-            tx += t0 + (ay * f2 - d * f1)
-            ty += t1 + (d * f0 - ax * f2)
-            fz_total += f2
-        # airborne: the CoM ground projection
-        zmp = np.array([-ty / fz_total, tx / fz_total]) if fz_total > f_min else c[:2].copy()
+            cop = cop_from_wrench(wrenches[k], ankles[k], plane_height=h, min_normal_force=f_min)
+            cops.append(ankles[k][:2].copy() if cop is None else cop)  # no load: under the ankle
+        zmp = total_zmp(
+            wrenches[0], ankles[0], wrenches[1], ankles[1], plane_height=h, min_normal_force=f_min
+        )
+        if zmp is None:  # airborne: the CoM ground projection
+            zmp = c[:2].copy()
         return {
             "com": c,
             "com_velocity": cdot,

@@ -179,13 +179,19 @@ def test_leaf_system_phase_clock_and_outputs():
     np.testing.assert_allclose(phase[4:6], [0.0, -0.1225])
 
 
-def test_a_missed_landing_replaces_the_plan_and_rebases_later_footholds(core):
+def _walk_into_the_dsp_after_ssp5(core):
+    """(state, t) one 2 ms update into the DSP after SSP 5 (left support: the right foot
+    has just landed), updated every 2 ms from the start."""
     st = core.initial_state()
     t, end5 = 0.0, core.nominal.ssp_start_time(5) + core.nominal.t_ssp[4]
-    while t < end5 - 1e-9:  # walk to the end of SSP 5 (left support: the right foot lands)
+    while t < end5 - 1e-9:
         t = round(t + 0.002, 6)
         st = core.update(st, t)
-    t = round(t + 0.002, 6)
+    return st, round(t + 0.002, 6)
+
+
+def test_a_missed_landing_replaces_the_plan_and_rebases_later_footholds(core):
+    st, t = _walk_into_the_dsp_after_ssp5(core)
     assert not core.phase(st.schedule, t)[0]  # now in the DSP after SSP 5
     planned = st.schedule.landing_pos[4].copy()
     landed = planned + [-0.05, 0.01]  # the swing foot came down 5 cm short
@@ -363,12 +369,7 @@ def test_the_plans_cp_offset_is_the_periodic_gaits_and_khadivs_without_dsp(t_dsp
 
 
 def test_a_landing_is_measured_once_its_foot_carries_load(core):
-    st = core.initial_state()
-    t, end5 = 0.0, core.nominal.ssp_start_time(5) + core.nominal.t_ssp[4]
-    while t < end5 - 1e-9:  # walk to the end of SSP 5 (left support: the right foot lands)
-        t = round(t + 0.002, 6)
-        st = core.update(st, t)
-    t = round(t + 0.002, 6)
+    st, t = _walk_into_the_dsp_after_ssp5(core)
     planned = st.schedule.landing_pos[4].copy()
     left = st.schedule.support_pos[4]
     feet = [*left, *(planned + [0.03, 0.0])]  # 3 cm past the plan
