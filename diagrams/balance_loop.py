@@ -161,26 +161,42 @@ def add_balance_loop(builder, *, scenario, com_height: float) -> BalanceLoop:
     return BalanceLoop(pattern_generator=gen, balance=balance, stepping=step, dsp_scaler=dsp)
 
 
-def add_log_sinks(builder, systems: dict, table: dict, period: float, *, key=None) -> None:
-    """A VectorLogSink named ``log_<key>`` for every (subsystem, port) of ``table``
-    ({subsystem name: port names}); ``key(subsystem, port)`` names the signal (default: the
-    port name). ``period`` [s]."""
-    from pydrake.systems.primitives import LogVectorOutput
+def add_log_sinks(
+    builder, systems: dict, table: dict, period: float, *, key=None, group: str = "signals"
+) -> None:
+    """One VectorLogSink ``log_<group>`` sampling every (subsystem, port) of ``table``
+    ({subsystem name: port names}) every ``period`` [s], fed by a Multiplexer
+    ``log_mux_<group>`` that stacks the ports in table order (one publish event for all of
+    them). ``key(subsystem, port)`` names each signal for :func:`read_logs` (default: the port
+    name)."""
+    from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
+    ports = [systems[name].GetOutputPort(port) for name, names in table.items() for port in names]
+    mux = builder.AddSystem(Multiplexer(input_sizes=[p.size() for p in ports]))
+    mux.set_name(f"log_mux_{group}")
+    for i, port in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(i))
+    sink = LogVectorOutput(mux.get_output_port(0), builder, period)
+    sink.set_name(f"log_{group}")
+
+
+def read_logs(diagram, root_context, table: dict, *, key=None, group: str = "signals") -> dict:
+    """The samples :func:`add_log_sinks` logged for ``table`` (the same ``key`` and
+    ``group``): signal key -> (samples, size) array, and "time" -> (samples,) [s]."""
+    mux = diagram.GetSubsystemByName(f"log_mux_{group}")
+    data = diagram.GetSubsystemByName(f"log_{group}").FindLog(root_context)
+    samples = data.data().T
+    out, start, i = {}, 0, 0
     for name, ports in table.items():
         for port in ports:
-            sink = LogVectorOutput(systems[name].GetOutputPort(port), builder, period)
-            sink.set_name(f"log_{port if key is None else key(name, port)}")
-
-
-def read_logs(diagram, root_context, table: dict, *, key=None) -> dict:
-    """The samples of the sinks :func:`add_log_sinks` added for ``table``: signal key ->
-    (samples, size) array, and "time" -> (samples,) [s]."""
-    out = {}
-    for name, ports in table.items():
-        for port in ports:
-            k = port if key is None else key(name, port)
-            data = diagram.GetSubsystemByName(f"log_{k}").FindLog(root_context)
-            out[k] = data.data().T.copy()
-            out["time"] = data.sample_times().copy()
+            size = mux.get_input_port(i).size()
+            out[port if key is None else key(name, port)] = samples[:, start : start + size].copy()
+            start, i = start + size, i + 1
+    out["time"] = data.sample_times().copy()
     return out
+
+
+def clear_logs(diagram, root_context, *, group: str = "signals") -> None:
+    """Empty the log of :func:`add_log_sinks` (it lives in the Context outside its state, so a
+    branch restored from a saved Context keeps appending to it unless cleared)."""
+    diagram.GetSubsystemByName(f"log_{group}").FindMutableLog(root_context).Clear()

@@ -160,7 +160,9 @@ def make_lipm_walking_diagram(*, scenario: LipmScenario) -> Diagram:
     c(push.GetOutputPort("force"), lipm.GetInputPort("external_force"))
     named = {**loop.systems(), "lipm": lipm, "push": push}
     add_log_sinks(b, named, LIPM_LOGGED, scenario.log_period)
-    add_log_sinks(b, named, PER_SOLVE_LOGGED, scenario.mpc.sample_time, key=_per_solve_key)
+    add_log_sinks(
+        b, named, PER_SOLVE_LOGGED, scenario.mpc.sample_time, key=_per_solve_key, group="per_solve"
+    )
     diagram = b.Build()
     diagram.set_name("lipm_walking")
     return diagram
@@ -215,7 +217,7 @@ def simulate_lipm(scenario: LipmScenario) -> LipmResult:
     t_end = scenario.end_time()
     sim.AdvanceTo(t_end)
     log = read_logs(diagram, ctx, LIPM_LOGGED)
-    solves = read_logs(diagram, ctx, PER_SOLVE_LOGGED, key=_per_solve_key)
+    solves = read_logs(diagram, ctx, PER_SOLVE_LOGGED, key=_per_solve_key, group="per_solve")
     stats = solves["per_solve_solver_stats"][1:]  # the first sample is the empty plan
     survived = fall["t"] is None
     if survived and t_end >= gen.core.nominal.end_time():  # standing at the end: CP inside

@@ -42,7 +42,13 @@ from pydrake.systems.primitives import (
 )
 
 import models
-from diagrams.balance_loop import CONTROL_LOGGED, add_balance_loop, add_log_sinks, read_logs
+from diagrams.balance_loop import (
+    CONTROL_LOGGED,
+    add_balance_loop,
+    add_log_sinks,
+    clear_logs,
+    read_logs,
+)
 from diagrams.robot_blocks import (
     make_state_estimator,
     make_velocity_feedforward,
@@ -110,12 +116,9 @@ class WalkingSimulation:
     systems: dict = field(default_factory=dict)  # name -> subsystem
 
     def clear_logs(self, root_context) -> None:
-        """Empty every signal log. The logs live in the Context outside its state, so a
-        branch restored from a saved Context keeps appending to them unless cleared."""
-        for sysname, ports in LOGGED.items():
-            for port in ports:
-                sink = self.diagram.GetSubsystemByName(f"log_{log_key(sysname, port)}")
-                sink.FindMutableLog(root_context).Clear()
+        """Empty the signal log. It lives in the Context outside its state, so a branch
+        restored from a saved Context keeps appending to it unless cleared."""
+        clear_logs(self.diagram, root_context)
 
     def log(self, root_context) -> dict[str, np.ndarray]:
         """Every logged signal: key -> (samples, size) array; 'time' -> (samples,)."""

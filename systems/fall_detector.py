@@ -45,7 +45,7 @@ class FallDetectorParams:
 
 def tilt_angle(R_WB: np.ndarray) -> float:
     """Angle [rad] between body z axis and world z axis, from the rotation matrix R_WB."""
-    return float(math.acos(float(np.clip(R_WB[2, 2], -1.0, 1.0))))
+    return math.acos(min(max(float(R_WB[2, 2]), -1.0), 1.0))
 
 
 def fall_reason(

@@ -13,7 +13,6 @@ offset (+-foot_y); the last step lands beside the support foot. With the default
 the paper's walk in place (14 steps, 0.6 s SSP + 0.3 s DSP, feet at y = +-0.1225 m).
 """
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,14 +85,12 @@ class GaitSchedule:
         return len(self.t_ssp)
 
     def copy(self) -> "GaitSchedule":
-        return dataclasses.replace(
-            self,
-            **{
-                f.name: np.array(getattr(self, f.name))
-                for f in dataclasses.fields(self)
-                if isinstance(getattr(self, f.name), np.ndarray)
-            },
-        )
+        """A copy with its own arrays (the pattern generator copies one every tick)."""
+        out = object.__new__(GaitSchedule)
+        out.__dict__ = {
+            k: v.copy() if isinstance(v, np.ndarray) else v for k, v in self.__dict__.items()
+        }
+        return out
 
     def ssp_start_times(self) -> np.ndarray:
         """Start time of every SSP [s] (index k - 1)."""

@@ -58,10 +58,12 @@ class GaitPhase:
     def from_vector(cls, vector, name: str = "gait_phase") -> "GaitPhase":
         """The view of ``vector`` (GAIT_PHASE_SIZE entries); ValueError naming ``name`` if the
         size is wrong, an entry is not finite or the support side does not match the index."""
-        v = np.asarray(vector, dtype=float).ravel()
+        v = vector
+        if not (type(v) is np.ndarray and v.ndim == 1 and v.dtype == float):
+            v = np.asarray(vector, dtype=float).ravel()
         if v.shape[0] != GAIT_PHASE_SIZE:
             require_length(name, v, GAIT_PHASE_SIZE)
-        flag, index, time_in_phase, ssp_time, _, _, _, _, side = values = v.tolist()
+        flag, index, time_in_phase, ssp_time, f0x, f0y, f1x, f1y, side = values = v.tolist()
         if not math.isfinite(sum(values)):
             require_finite(name, v)
         phase = cls(
@@ -69,8 +71,8 @@ class GaitPhase:
             ssp_index=int(round(index)),
             time_in_phase=time_in_phase,
             ssp_time=ssp_time,
-            support_foot=v[SUPPORT_FOOT].copy(),
-            reference_landing=v[REFERENCE_LANDING].copy(),
+            support_foot=np.array((f0x, f0y)),
+            reference_landing=np.array((f1x, f1y)),
             support_side=side,
         )
         allowed = (NO_SUPPORT,) if phase.ssp_index < 1 else (LEFT, RIGHT)

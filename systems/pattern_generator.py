@@ -48,7 +48,8 @@ sample from the support-foot geometry (``SupportGeometry``), the selection matri
 and the dF bounds; see ``build_horizon``.
 """
 
-import copy
+import bisect
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -144,7 +145,11 @@ class PatternGeneratorParams:
 
 
 class PatternState:
-    """Sampled state: the schedule in force, the pre-planned one, the CoM reference and a cache."""
+    """Sampled state: the schedule in force, the pre-planned one, the CoM reference and a cache.
+
+    A state is never changed once stored: its copies (Drake clones the abstract state at every
+    update and when a Context is cloned) share the schedule and the caches;
+    ``WalkingPattern.update`` gives the state it returns a schedule of its own."""
 
     def __init__(self, *, schedule: GaitSchedule, nominal: GaitSchedule, com, com_time: float):
         self.schedule = schedule
@@ -154,24 +159,26 @@ class PatternState:
         self.measured_landings = -1  # the SSP whose landing follows the measured foot
         self.swing_loaded_since = None  # (SSP, time [s]) since when its swing foot is loaded
         self.landing_loaded_since = None  # (SSP, time [s]) since when its landed foot is loaded
-        self._segments = None
-        self._starts = None
+        self._rows = None  # (segment end times, segment rows) on Python floats
+        self._starts = None  # SSP start times [s] of the schedule
+        self._segments = None  # the segments as arrays (``WalkingPattern.segments``)
         self._plan_offsets = {}  # plan_cp_offset's cache, shared by the copies (keyed)
 
-    def __deepcopy__(self, memo):
-        out = PatternState(
-            schedule=self.schedule.copy(),
-            nominal=self.nominal,
-            com=self.com,
-            com_time=self.com_time,
-        )
-        out.measured_landings = self.measured_landings
-        out.swing_loaded_since = self.swing_loaded_since
-        out.landing_loaded_since = self.landing_loaded_since
-        out._segments = self._segments
-        out._starts = self._starts
-        out._plan_offsets = self._plan_offsets
+    def copy(self, *, own_schedule: bool) -> "PatternState":
+        """A copy; with ``own_schedule`` its schedule is a copy too (to be changed), else it
+        is shared (with the caches that follow from it)."""
+        out = object.__new__(PatternState)
+        out.__dict__.update(self.__dict__)  # never changed in place: shared (com replaced)
+        if own_schedule:
+            out.schedule = self.schedule.copy()
         return out
+
+    def __deepcopy__(self, memo):
+        return self.copy(own_schedule=False)
+
+    def schedule_changed(self) -> None:
+        """Drop what follows from the schedule (after changing it)."""
+        self._rows = self._starts = self._segments = None
 
 
 class WalkingPattern:
@@ -194,41 +201,68 @@ class WalkingPattern:
 
     # ---- ZMP segments and the CP backward recursion (eq. 2/3) ----
     def segments(self, st: PatternState):
+        """(t_begin, t_end, p_begin, p_end, slope, xi_end) of ``_build_segments`` as arrays,
+        one row per segment (cached with the state)."""
         if st._segments is None:
-            st._segments = self._build_segments(st.schedule)
-            st._starts = st.schedule.ssp_start_times()
+            ends, rows = self._segment_rows(st)
+            st._segments = tuple(np.array(c, dtype=float) for c in zip(*rows, strict=True))
         return st._segments
 
+    def _segment_rows(self, st: PatternState):
+        """(segment end times, rows (t_begin, t_end, p_begin, p_end, slope, xi_end)) on
+        Python floats, and the SSP start times (cached with the state)."""
+        if st._rows is None:
+            columns = self._build_segments(st.schedule)
+            st._rows = (columns[1], list(zip(*columns, strict=True)))
+            st._starts = st.schedule.ssp_start_times().tolist()
+        return st._rows
+
     def _build_segments(self, s: GaitSchedule):
-        mid = 0.5 * (s.initial_left + s.initial_right)
-        tb, te, pb, pe = [], [], [], []
-
-        def add(t0, t1, p0, p1):
-            tb.append(t0)
-            te.append(t1)
-            pb.append(p0)
-            pe.append(p1)
-
-        add(0.0, s.t_init - s.t_init_shift, mid, mid)
-        add(s.t_init - s.t_init_shift, s.t_init, mid, s.support_pos[0])
-        t = s.t_init
-        n = s.n_steps
+        """ZMP segments (begin and end time [s], begin and end ZMP [m], slope [m/s]) and the CP
+        at the end of each [m] (eq. 3 backwards from the final ZMP): six lists, one entry per
+        segment, on Python floats (a re-planned step rebuilds them every tick; numpy's
+        per-call cost on 2-vectors is larger than the arithmetic), in eq. (3)'s order of
+        operations."""
+        mid = (0.5 * (s.initial_left + s.initial_right)).tolist()
+        support, landing = s.support_pos.tolist(), s.landing_pos.tolist()
+        t_ssp, t_dsp = s.t_ssp.tolist(), s.t_dsp_after.tolist()
+        t_init, t_shift = float(s.t_init), float(s.t_init_shift)
+        tb, te = [0.0, t_init - t_shift], [t_init - t_shift, t_init]
+        pb, pe = [mid, mid], [mid, support[0]]
+        t = t_init
+        n = len(t_ssp)
         for i in range(n):
-            add(t, t + s.t_ssp[i], s.support_pos[i], s.support_pos[i])
-            t += s.t_ssp[i]
-            nxt = s.support_pos[i + 1] if i < n - 1 else 0.5 * (s.support_pos[i] + s.landing_pos[i])
-            add(t, t + s.t_dsp_after[i], s.support_pos[i], nxt)
-            t += s.t_dsp_after[i]
-        tb, te, pb, pe = (np.array(a, dtype=float) for a in (tb, te, pb, pe))
-        dur = te - tb
-        slope = np.where(dur[:, None] > 0.0, (pe - pb) / np.maximum(dur, 1e-12)[:, None], 0.0)
-        xi_end = np.empty_like(pe)
-        xi = pe[-1].copy()  # after the final DSP the ZMP stays: xi ends at the final ZMP
+            tb.append(t)
+            te.append(t + t_ssp[i])
+            pb.append(support[i])
+            pe.append(support[i])
+            t += t_ssp[i]
+            if i < n - 1:
+                nxt = support[i + 1]
+            else:
+                nxt = [0.5 * (a + b) for a, b in zip(support[i], landing[i], strict=True)]
+            tb.append(t)
+            te.append(t + t_dsp[i])
+            pb.append(support[i])
+            pe.append(nxt)
+            t += t_dsp[i]
         w = self.omega
+        slope = []
+        for t0, t1, (a0, a1), (b0, b1) in zip(tb, te, pb, pe, strict=True):
+            dur = t1 - t0
+            slope.append(
+                [(b0 - a0) / max(dur, 1e-12), (b1 - a1) / max(dur, 1e-12)]
+                if dur > 0.0
+                else [0.0, 0.0]
+            )
+        xi_end = [None] * len(tb)
+        x0, x1 = pe[-1]  # after the final DSP the ZMP stays: xi ends at the final ZMP
         for j in range(len(tb) - 1, -1, -1):
-            xi_end[j] = xi
-            off = slope[j] / w
-            xi = pb[j] + off + (xi - pe[j] - off) * np.exp(-w * dur[j])
+            xi_end[j] = [x0, x1]
+            decay = math.exp(-w * (te[j] - tb[j]))
+            (a0, a1), (b0, b1), (s0, s1) = pb[j], pe[j], slope[j]
+            o0, o1 = s0 / w, s1 / w
+            x0, x1 = a0 + o0 + (x0 - b0 - o0) * decay, a1 + o1 + (x1 - b1 - o1) * decay
         return tb, te, pb, pe, slope, xi_end
 
     def evaluate(self, st: PatternState, times):
@@ -242,18 +276,34 @@ class WalkingPattern:
         xi = p + off + (xi_end[j] - pe[j] - off) * np.exp(self.omega * (tt - te[j][:, None]))
         return p, xi
 
+    def reference_at(self, st: PatternState, t: float):
+        """(p_ref, xi_ref) at one time t [s], each (x, y): ``evaluate`` at one time, by the
+        same operations on Python floats (the same values, without numpy's per-call cost)."""
+        ends, rows = self._segment_rows(st)
+        t = float(t)
+        tb, te, pb, pe, slope, xi_end = rows[min(bisect.bisect_right(ends, t), len(ends) - 1)]
+        tt = min(max(t, tb), te)
+        w = self.omega
+        decay = math.exp(w * (tt - te))
+        p, xi = np.empty(2), np.empty(2)
+        for i in range(2):
+            p[i] = pb[i] + slope[i] * (tt - tb)
+            off = slope[i] / w
+            xi[i] = p[i] + off + (xi_end[i] - pe[i] - off) * decay
+        return p, xi
+
     # ---- phase clock ----
     def phase_of(self, st: PatternState, t: float):
         """``phase`` of the schedule in force in ``st`` (cached start times)."""
-        self.segments(st)
+        self._segment_rows(st)
         return self.phase(st.schedule, t, starts=st._starts)
 
     @staticmethod
     def phase(s: GaitSchedule, t: float, starts=None):
         """(is_ssp, q, t_in_phase): q = 0-based index of the current SSP, or of the SSP the
         current DSP follows (-1 in the initial DSP)."""
-        starts = s.ssp_start_times() if starts is None else starts
-        q = int(np.searchsorted(starts, t, side="right")) - 1
+        starts = s.ssp_start_times().tolist() if starts is None else starts
+        q = bisect.bisect_right(starts, t) - 1
         if q < 0:
             return False, -1, t
         end = starts[q] + s.t_ssp[q]
@@ -290,9 +340,9 @@ class WalkingPattern:
         step_update (3: F_des x, y, T_ssp_des), dsp_time (1: T_dsp after the current SSP),
         measured_feet (4: left x, y, right x, y of the soles), normal_forces (2: left, right
         contact normal force [N]; ends the SSP on an early touchdown of its swing foot)."""
-        new = copy.deepcopy(st)
-        _, xi = self.evaluate(st, [st.com_time, t])
-        new.com = integrate_com_linear_cp(st.com, xi[0], xi[1], self.omega, t - st.com_time)
+        new = st.copy(own_schedule=True)
+        xi_start, xi_now = self.reference_at(st, st.com_time)[1], self.reference_at(st, t)[1]
+        new.com = integrate_com_linear_cp(st.com, xi_start, xi_now, self.omega, t - st.com_time)
         new.com_time = t
         is_ssp, q, t_in = self.phase_of(st, t)
         if not is_ssp:
@@ -316,7 +366,7 @@ class WalkingPattern:
                 ):
                     new.measured_landings = q
                     if self._move_landing(st, new, q, landed):
-                        new._segments = None
+                        new.schedule_changed()
             return new
         s = new.schedule
         changed = False
@@ -345,7 +395,7 @@ class WalkingPattern:
                 new.measured_landings = q  # the DSP follows where the foot came down
             changed = True
         if changed:
-            new._segments = None
+            new.schedule_changed()
         return new
 
     def _landing_loaded(self, new, q: int, t: float, normal_forces, right: bool) -> bool:
@@ -406,13 +456,13 @@ class WalkingPattern:
             plan = PatternState(schedule=s.copy(), nominal=st.nominal, com=st.com, com_time=0.0)
             self._move_landing(st, plan, q, ref)
             xi_end = self._build_segments(plan.schedule)[5]
-            b = xi_end[2 + 2 * q] - ref  # segments: 2 initial, then SSP / DSP per step
+            b = np.array(xi_end[2 + 2 * q]) - ref  # segments: 2 initial, then SSP / DSP per step
             st._plan_offsets[key] = b
         return b.copy()
 
     def com_at(self, st: PatternState, t: float):
-        _, xi = self.evaluate(st, [st.com_time, t])
-        return integrate_com_linear_cp(st.com, xi[0], xi[1], self.omega, t - st.com_time)
+        xi_start, xi_now = self.reference_at(st, st.com_time)[1], self.reference_at(st, t)[1]
+        return integrate_com_linear_cp(st.com, xi_start, xi_now, self.omega, t - st.com_time)
 
     # ---- outputs ----
     def gait_phase(self, st: PatternState, t: float) -> np.ndarray:
@@ -539,8 +589,7 @@ class WalkingPatternGenerator(LeafSystem):
 
     def _calc_reference(self, context, value) -> None:
         st = context.get_abstract_state(self._state).get_value()
-        p, xi = self.core.evaluate(st, [context.get_time()])
-        value.set_value((p[0], xi[0]))
+        value.set_value(self.core.reference_at(st, context.get_time()))
 
     def _make_reference_calc(self, index: int):
         def calc(context, output):

@@ -106,7 +106,12 @@ def require_all_finite(named) -> None:
     first bad one."""
     total = 0.0
     for _, value in named:
-        total += value if type(value) is float else sum(np.ravel(value).tolist())
+        if type(value) is float:
+            total += value
+        elif type(value) is np.ndarray and value.ndim == 1:
+            total += sum(value.tolist())
+        else:
+            total += sum(np.ravel(value).tolist())
     if not math.isfinite(total):
         for name, value in named:
             require_finite(name, value)

@@ -1,5 +1,6 @@
 """Walking pattern generator: eq. (2) consistency, re-planning continuity, horizon, S_f."""
 
+import copy
 import dataclasses
 
 import numpy as np
@@ -41,6 +42,35 @@ def test_cp_reference_satisfies_eq2_and_ends_at_final_feet(core):
         np.testing.assert_allclose(
             core.evaluate(st, [t_mid])[0][0], core.nominal.support_pos[k - 1], atol=1e-12
         )
+
+
+def test_reference_at_one_time_equals_the_vectorised_evaluation(core):
+    """The scalar path the blocks use every tick gives evaluate's values exactly, on the plan
+    and on a re-planned schedule (a moved landing, a shorter SSP and DSP)."""
+    st = core.initial_state()
+    moved = core.update(core.update(st, 5.9), 5.9, step_update=[-0.15, -0.2, 0.45], dsp_time=[0.1])
+    for state in (st, moved):
+        t = np.concatenate(([-1.0, 0.0], np.arange(0.0005, state.schedule.end_time() + 1.0, 7e-3)))
+        p, xi = core.evaluate(state, t)
+        for i, ti in enumerate(t):
+            p1, xi1 = core.reference_at(state, ti)
+            assert np.array_equal(p1, p[i]) and np.array_equal(xi1, xi[i]), ti
+    assert not np.allclose(core.reference_at(moved, 6.5)[1], core.reference_at(st, 6.5)[1])
+
+
+def test_update_leaves_the_stored_state_and_its_copies_unchanged(core):
+    """Copies of a stored state (Drake's clones) share its schedule; an update that re-plans
+    works on a schedule of its own, so neither the state nor a copy of it changes."""
+    st = core.update(core.initial_state(), 5.9)
+    clone = copy.deepcopy(st)
+    assert clone.schedule is st.schedule
+    before = st.schedule.copy()
+    new = core.update(clone, 5.9, step_update=[-0.15, -0.2, 0.45], dsp_time=[0.1])
+    assert new.schedule is not st.schedule
+    assert new.schedule.landing_pos[4] == pytest.approx([-0.15, -0.2])
+    for name in ("landing_pos", "support_pos", "lift_pos", "t_ssp", "t_dsp_after"):
+        assert np.array_equal(getattr(st.schedule, name), getattr(before, name)), name
+    np.testing.assert_array_equal(core.reference_at(st, 6.5)[1], core.evaluate(st, [6.5])[1][0])
 
 
 def test_replanning_keeps_com_reference_continuous(core):
