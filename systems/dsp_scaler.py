@@ -35,7 +35,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterI
 
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import (
-    require_finite,
+    require_all_finite,
     require_in_range,
     require_length,
     require_nonnegative,
@@ -120,16 +120,18 @@ class DspScalerCore:
     ) -> np.ndarray:
         """Advance S by one period (exact discretisation) and latch T_dsp^opt at SSP end.
         ``enabled`` overrides the constructor's switch (None: keep it)."""
-        for name, value, n in (
-            ("optimal_step", optimal_step, 5),
-            ("step_update", step_update, 3),
-            ("gait_phase", gait_phase, GAIT_PHASE_SIZE),
-        ):
-            require_length(f"DspScaler.{name}", np.ravel(value), n)
-            require_finite(f"DspScaler.{name}", value)
+        opt, fix, g = (np.asarray(v, float) for v in (optimal_step, step_update, gait_phase))
+        inputs = (
+            ("optimal_step", opt, 5),
+            ("step_update", fix, 3),
+            ("gait_phase", g, GAIT_PHASE_SIZE),
+        )
+        for name, value, n in inputs:
+            if value.shape != (n,):
+                require_length(f"DspScaler.{name}", np.ravel(value), n)
+        require_all_finite([(f"DspScaler.{name}", value) for name, value, _ in inputs])
         prev = np.asarray(state, float)
         new = prev.copy()
-        opt, fix, g = (np.asarray(v, float) for v in (optimal_step, step_update, gait_phase))
         is_ssp = GaitPhase.from_vector(g).is_ssp
         error = np.zeros(2)
         on = self._is_on(enabled)

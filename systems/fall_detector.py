@@ -78,6 +78,7 @@ class FallDetector(LeafSystem):
         self.params = params
         self._plant = plant
         self._context = plant.CreateDefaultContext()
+        self._loaded = None  # the state last loaded into _context
         self._pelvis = plant.GetBodyByName(pelvis_body_name)
         self._torso = plant.GetBodyByName(torso_body_name)
         self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
@@ -88,11 +89,14 @@ class FallDetector(LeafSystem):
         self.DeclareVectorOutputPort("tilt", 1, self._calc_tilt)
 
     def _update(self, context) -> bool:
-        """Load the input state into the internal plant context; False if non-finite."""
+        """Load the input state into the internal plant context (unless it holds that state
+        already: its kinematics stay cached for the next output); False if non-finite."""
         x = self._state.Eval(context)
-        if not np.all(np.isfinite(x)):
+        if not math.isfinite(sum(x.tolist())):
             return False
-        self._plant.SetPositionsAndVelocities(self._context, x)
+        if self._loaded is None or not np.array_equal(x, self._loaded):
+            self._plant.SetPositionsAndVelocities(self._context, x)
+            self._loaded = x.copy()
         return True
 
     def reason(self, context) -> str | None:

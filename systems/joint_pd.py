@@ -220,7 +220,7 @@ class GravityCompensationCore:
         ]
 
     def foot_wrenches(
-        self, tau_g: np.ndarray, shares: np.ndarray, jacobians: list[np.ndarray] | None = None
+        self, tau_g: np.ndarray, shares: Sequence[float], jacobians: list[np.ndarray] | None = None
     ) -> list[np.ndarray]:
         """Foot wrenches w_i (6: torque, force; world, at the sole centre) balancing the base
         rows, weighted minimum norm with weight share s_i per foot."""
@@ -250,7 +250,7 @@ class GravityCompensationCore:
             return np.zeros(self.B.shape[1])
         plant = self.plant
         plant.SetPositions(self.context, q)
-        if com_acceleration is None or not np.any(com_acceleration):
+        if com_acceleration is None or not any(np.ravel(com_acceleration).tolist()):
             tau_g = plant.CalcGravityGeneralizedForces(self.context)
         elif self._floating:  # tau_g - m J_com^T a = -(M vdot - tau_g), v = 0
             self._vdot[self._base_linear] = com_acceleration
@@ -266,8 +266,11 @@ class GravityCompensationCore:
         tau = tau_g.copy()
         if self.mode == "contact":
             n = len(self.foot_frames)
-            s = np.full(n, 1.0 / n) if shares is None else np.clip(np.asarray(shares), 0, 1)
-            if s.sum() > 1e-9:
+            if shares is None:
+                s = [1.0 / n] * n
+            else:  # clipped to [0, 1] (Python floats: numpy's per-call cost is the larger)
+                s = [min(max(v, 0.0), 1.0) for v in np.ravel(shares).tolist()]
+            if sum(s) > 1e-9:
                 jacobians = self.foot_jacobians()
                 wrenches = self.foot_wrenches(tau_g, s, jacobians)
                 for J, w in zip(jacobians, wrenches, strict=True):
