@@ -2,6 +2,7 @@
 
     python benchmarks/bench_walking.py [--steps 14] [--plant-seconds 3] [--profile]
                                        [--plant-step S --control-period S] [--plant-alone]
+                                       [--repeats N]
 
 1. The reference plant: TOCABI standing under the joint PD (SAP, 0.5 ms, whatever the
    scenario default) with CONSTANT inputs (desired state and the gravity feed-forward of the
@@ -16,7 +17,8 @@ second, the wall-clock rate on an idle core. The last line is
     closed loop X x real time; reference plant Y x; ratio R
 
 with Y the mean of the two reference runs; R does not depend on the machine's speed. With
---profile the closed loop runs under cProfile and the time per module is printed.
+--repeats N the whole is run N times and the last line gives the medians (of X, Y and R).
+With --profile the closed loop runs under cProfile and the time per module is printed.
 """
 
 import argparse
@@ -145,10 +147,31 @@ def main(argv=None) -> dict:
         type=float,
         help="closed loop's control period [s] (default: scenario's)",
     )
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=1,
+        help="rounds of (reference, closed loop, reference); the last line gives the medians",
+    )
     args = parser.parse_args(argv)
-    if args.steps < 1 or args.plant_seconds <= 0.0:
-        parser.error("--steps must be >= 1 and --plant-seconds > 0")
+    if args.steps < 1 or args.plant_seconds <= 0.0 or args.repeats < 1:
+        parser.error("--steps and --repeats must be >= 1 and --plant-seconds > 0")
 
+    rates, bares, ratios = [], [], []
+    for _ in range(args.repeats):
+        rate, bare = one_round(args)
+        rates.append(rate)
+        bares.append(bare)
+        ratios.append(rate / bare)
+    if args.repeats > 1:
+        print("ratios of the rounds: " + ", ".join(f"{r:.3f}" for r in ratios))
+    rate, bare, ratio = (float(np.median(v)) for v in (rates, bares, ratios))
+    print(f"closed loop {rate:.3f} x real time; reference plant {bare:.3f} x; ratio {ratio:.3f}")
+    return {"reference_plant": bare, "closed_loop": rate, "ratio": ratio}
+
+
+def one_round(args) -> tuple[float, float]:
+    """(closed loop, mean of the reference plant before and after it) [x real time]."""
     # the reference plant before and after the closed loop: both see the same machine load
     bare_before = bare_plant(args.plant_seconds)
     print(f"reference plant (bare, 0.5 ms SAP, constant inputs): {bare_before:.3f} x real time")
@@ -168,10 +191,7 @@ def main(argv=None) -> dict:
         print_profile(profiler)
     bare_after = bare_plant(args.plant_seconds)
     print(f"reference plant again: {bare_after:.3f} x real time")
-    bare = 0.5 * (bare_before + bare_after)
-    ratio = rate / bare
-    print(f"closed loop {rate:.3f} x real time; reference plant {bare:.3f} x; ratio {ratio:.3f}")
-    return {"reference_plant": bare, "closed_loop": rate, "ratio": ratio}
+    return rate, 0.5 * (bare_before + bare_after)
 
 
 if __name__ == "__main__":

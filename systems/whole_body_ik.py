@@ -54,8 +54,8 @@ _LOG = logging.getLogger(__name__)
 N_TASK = 18  # CoM 3 + left foot 6 + right foot 6 + pelvis orientation 3
 N_SEL = 18  # floating base 6 + 12 leg joints
 # task rows: CoM xyz, left [angular, translational], right [angular, translational], pelvis angular
-_POS_ROWS = np.r_[0:3, 6:9, 12:15]
-_ROT_ROWS = np.r_[3:6, 9:12, 15:18]
+_POS_ROWS = (slice(0, 3), slice(6, 9), slice(12, 15))  # CoM, left and right sole position
+_ROT_ROWS = (slice(3, 6), slice(9, 12), slice(15, 18))  # left, right sole and pelvis rotation
 
 
 @dataclass
@@ -293,8 +293,8 @@ class WholeBodyIk:
             e[3 + 6 * k : 6 + 6 * k] = rotation_error(R_des[k], self._R[k])
             e[6 + 6 * k : 9 + 6 * k] = p_des[k] - self._p[k]
         e[15:18] = rotation_error(R_des[2], self._R[2])
-        a = np.abs(e)
-        return float(a[_POS_ROWS].max()), float(a[_ROT_ROWS].max())
+        a = [abs(v) for v in e.tolist()]  # 18 rows: Python floats cost less than numpy calls
+        return max(max(a[r]) for r in _POS_ROWS), max(max(a[r]) for r in _ROT_ROWS)
 
     # ---- solve ----------------------------------------------------------------------------
     def solve(self, targets: IkTargets, q_warm=None, *, max_iterations: int | None = None):
