@@ -87,10 +87,18 @@ def integrate_com_linear_cp(com, cp_start, cp_end, omega: float, dt: float) -> n
     """
     require_finite("com", com)
     c0 = np.asarray(com, dtype=float)
-    x0 = np.asarray(cp_start, dtype=float)
-    x1 = np.asarray(cp_end, dtype=float)
     if dt <= 0.0:
         return c0.copy()
+    if c0.shape == (2,) and np.shape(cp_start) == (2,) and np.shape(cp_end) == (2,):
+        # every tick: the same operations on Python floats (numpy's per-call cost is larger)
+        decay = math.exp(-omega * dt)
+        out = []
+        for c, a, b in zip(c0.tolist(), list(cp_start), list(cp_end), strict=True):
+            rate = (float(b) - float(a)) / dt
+            out.append(float(b) - rate / omega + (c - float(a) + rate / omega) * decay)
+        return np.array(out)
+    x0 = np.asarray(cp_start, dtype=float)
+    x1 = np.asarray(cp_end, dtype=float)
     rate = (x1 - x0) / dt
     return x1 - rate / omega + (c0 - x0 + rate / omega) * math.exp(-omega * dt)
 

@@ -28,6 +28,7 @@ of the linear ODE for an error held constant over the period:
 S+ = S e^{-D h} + (K e / D)(1 - e^{-D h}).
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,6 +71,13 @@ def scale_state_closed_form(*, s0, error, gain, damping, duration):
     """Closed-form solution of eq. (8) for a constant error: S(t) per axis."""
     s0, e = np.asarray(s0, float), np.asarray(error, float)
     k, d = np.asarray(gain, float), np.asarray(damping, float)
+    if s0.shape == e.shape == k.shape == d.shape == (2,) and np.ndim(duration) == 0:
+        # every tick: the same operations on Python floats (numpy's per-call cost is larger)
+        out = []
+        for s_i, e_i, k_i, d_i in zip(s0.tolist(), e.tolist(), k.tolist(), d.tolist(), strict=True):
+            decay = math.exp(-d_i * duration)
+            out.append(s_i * decay + k_i * abs(e_i) / d_i * (1.0 - decay))
+        return np.array(out)
     decay = np.exp(-d * duration)
     return s0 * decay + k * np.abs(e) / d * (1.0 - decay)
 

@@ -498,10 +498,9 @@ class WalkingPattern:
             feet = [s.support_pos[q]]
         else:
             feet = list(self.feet(st, t))
-        lo_off, hi_off = geom.foot_box(np.zeros(2), margins=False)
-        lo = np.min(feet, axis=0) + lo_off
-        hi = np.max(feet, axis=0) + hi_off
-        return np.array([lo[0], hi[0], lo[1], hi[1]])
+        (lo_x, lo_y), (hi_x, hi_y) = (b.tolist() for b in geom.foot_box(np.zeros(2), margins=False))
+        xs, ys = [float(f[0]) for f in feet], [float(f[1]) for f in feet]
+        return np.array([min(xs) + lo_x, max(xs) + hi_x, min(ys) + lo_y, max(ys) + hi_y])
 
     def horizon(self, st: PatternState, t0: float, geom: "SupportGeometry", n: int, ts: float):
         """MPC horizon at t0 (see ``build_horizon``)."""
