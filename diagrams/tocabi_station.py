@@ -8,7 +8,9 @@ Exported ports of ``TocabiStation.diagram``:
   only when built with ``feedforward_input=True``; added to the gravity feed-forward);
   ``support_shares`` (2: left, right weight shares for the gravity compensation, optional:
   unconnected means half each); ``com_acceleration`` (3, world m/s^2, optional: the inertial
-  feed-forward of the gravity compensation, unconnected means 0).
+  feed-forward of the gravity compensation, unconnected means 0); ``joint_accelerations`` (33,
+  rad/s^2, actuator order, optional: the joints' share of that feed-forward, unconnected
+  means 0).
 - outputs: ``state`` (plant q, v: 40 + 39), ``com`` (3), ``com_velocity`` (3),
   ``pelvis_position`` (3), ``tilt`` (1, rad), ``fallen`` (1), ``push_force`` (3, world N),
   ``gravity_compensation`` (33, N m), ``contact_results`` (abstract ContactResults),
@@ -170,6 +172,7 @@ def make_tocabi_station(
     builder.Connect(plant.get_state_output_port(), gravity.GetInputPort("state"))
     builder.ExportInput(gravity.GetInputPort("support_shares"), "support_shares")
     builder.ExportInput(gravity.GetInputPort("com_acceleration"), "com_acceleration")
+    builder.ExportInput(gravity.GetInputPort("joint_accelerations"), "joint_accelerations")
     if feedforward_input:
         adder = builder.AddNamedSystem("actuation_sum", Adder(2, plant.num_actuators()))
         builder.Connect(gravity.GetOutputPort("actuation"), adder.get_input_port(0))

@@ -54,6 +54,7 @@ from systems.capture_point import cp_distance_outside
 from systems.com_trajectory import ComTrajectory
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
 from systems.gait_phase import GAIT_PHASE_SIZE, REFERENCE_LANDING
+from systems.joint_pd import DesiredAcceleration
 from systems.meshcat_recording import MarkerRecorder, start_recording
 from systems.standing_pose import ik_for_standing
 from systems.swing_foot import SwingFootTrajectory
@@ -233,8 +234,9 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     c(est.GetOutputPort("right_foot_wrench"), zmp.GetInputPort("right_foot_wrench"))
     for dst in (swing, zmp):
         c(gen.GetOutputPort("gait_phase"), dst.GetInputPort("gait_phase"))
-    for dst in (swing, zmp):
-        c(gen.GetOutputPort("foot_positions"), dst.GetInputPort("foot_positions"))
+    c(gen.GetOutputPort("foot_positions"), swing.GetInputPort("foot_positions"))
+    feet_source = est if s.zmp_controller.foot_points == "measured" else gen
+    c(feet_source.GetOutputPort("foot_positions"), zmp.GetInputPort("foot_positions"))
     for dst in (zmp, com):
         c(mpc.GetOutputPort("desired_zmp"), dst.GetInputPort("desired_zmp"))
     c(step.GetOutputPort("step_update"), swing.GetInputPort("step_update"))
@@ -265,6 +267,21 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     c(shares.get_output_port(), st.GetInputPort("support_shares"))
     if s.joint_pd.inertial_feedforward:
         c(com.GetOutputPort("com_acceleration_desired"), st.GetInputPort("com_acceleration"))
+    if s.joint_pd.joint_acceleration_feedforward:
+        names = list(models.ACTUATED_JOINT_NAMES)
+        spec = models.TOCABI
+        qdd = add(
+            "desired_acceleration",
+            DesiredAcceleration(
+                n=len(names),
+                left_leg=[names.index(j) for j in spec.left_leg_joints],
+                right_leg=[names.index(j) for j in spec.right_leg_joints],
+                period=dt,
+            ),
+        )
+        c(ik.GetOutputPort("desired_state"), qdd.GetInputPort("desired_state"))
+        c(gen.GetOutputPort("gait_phase"), qdd.GetInputPort("gait_phase"))
+        c(qdd.GetOutputPort("acceleration"), st.GetInputPort("joint_accelerations"))
 
     add_log_sinks(b, sub, LOGGED, s.log_period, key=log_key)
     if meshcat is not None and s.recording.markers:

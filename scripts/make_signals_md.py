@@ -43,6 +43,9 @@ MEANING = {
     "station.support_shares": "left, right share of the weight for the gravity compensation [-]",
     "station.com_acceleration": "desired CoM acceleration a for the inertial feed-forward "
     "[m/s^2], world",
+    "station.joint_accelerations": "desired joint accelerations of the 33 actuated joints for "
+    "the inertial feed-forward [rad/s^2], actuator order (wired with "
+    "joint_pd.joint_acceleration_feedforward)",
     "station.state": "plant state: q (pelvis quaternion w, x, y, z, pelvis x, y, z [m], 33 "
     "joints [rad]) then v (pelvis angular, linear velocity [rad/s, m/s], 33 joints [rad/s])",
     "station.com": "CoM [m], world",

@@ -33,6 +33,12 @@ body taken as translating rigidly at a, d'Alembert's inertial forces are a unifo
 balance, so the feet wrenches then carry m (a - g) with the CoP where the LIPM puts it.
 It is computed as inverse dynamics, tau_g - m J_com^T a = -(M vdot - tau_g) at v = 0 with
 vdot = a on the base's linear rows (one O(n) pass instead of the O(n^2) CoM Jacobian).
+With the optional input ``joint_accelerations`` (qdd, actuator order; zero when not
+connected) the joint rows of vdot are qdd: M vdot - tau_g with vdot = [0, a, qdd], so the
+joints' own inertia (in walking, the swing leg's, from :class:`DesiredAcceleration`) is fed
+forward too, its reaction on the base balanced by the same contact split
+(``JointPdParams.joint_acceleration_feedforward``, off by default; docs/decisions.md,
+"Swing-leg inertial feed-forward").
 """
 
 import re
@@ -43,6 +49,7 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces, PdControllerGains
 from pydrake.systems.framework import LeafSystem
 
+from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import require_choice, require_nonnegative, require_positive
 
 GRAVITY_MODES = ("contact", "plain", "off")
@@ -91,6 +98,10 @@ class JointPdParams:
     # walking: also compensate the inertial force of the LIPM CoM acceleration (the diagram
     # feeds the CoM trajectory's omega^2 (c_des - P_0) to the input com_acceleration) [bool]
     inertial_feedforward: bool = True
+    # walking: also the inertial torques of the desired joint accelerations (the finite
+    # difference of the IK's desired joint velocities, input joint_accelerations), so that
+    # the legs' own accelerations (the swing leg's lift) are fed forward too [bool]
+    joint_acceleration_feedforward: bool = False
 
     def validate(self, prefix: str = "joint_pd", joint_names: Sequence[str] | None = None):
         require_choice(f"{prefix}.gravity_compensation", self.gravity_compensation, GRAVITY_MODES)
@@ -242,18 +253,26 @@ class GravityCompensationCore:
         q: np.ndarray,
         shares: Sequence[float] | None = None,
         com_acceleration: np.ndarray | None = None,
+        joint_accelerations: np.ndarray | None = None,
     ) -> np.ndarray:
         """Feed-forward actuation u_g (nu, actuator order) at positions q; with
         ``com_acceleration`` a (3, world) the inertial forces of the body translating at a
-        are compensated too (see the module docstring)."""
+        are compensated too (see the module docstring); with ``joint_accelerations`` (nu,
+        actuator order) also those of the joints accelerating (floating base only)."""
         if self.mode == "off":
             return np.zeros(self.B.shape[1])
         plant = self.plant
         plant.SetPositions(self.context, q)
-        if com_acceleration is None or not np.any(com_acceleration):
+        joints = joint_accelerations is not None and np.any(joint_accelerations)
+        if joints and self._floating:
+            self._vdot[self._actuated_rows] = joint_accelerations
+        else:
+            self._vdot[self._actuated_rows] = 0.0
+            joints = False
+        if (com_acceleration is None or not np.any(com_acceleration)) and not joints:
             tau_g = plant.CalcGravityGeneralizedForces(self.context)
         elif self._floating:  # tau_g - m J_com^T a = -(M vdot - tau_g), v = 0
-            self._vdot[self._base_linear] = com_acceleration
+            self._vdot[self._base_linear] = 0.0 if com_acceleration is None else com_acceleration
             plant.CalcForceElementsContribution(self.context, self._gravity_forces)
             tau_g = -plant.CalcInverseDynamics(self.context, self._vdot, self._gravity_forces)
         else:  # fixed base: no base acceleration to express it by
@@ -288,6 +307,7 @@ class GravityCompensation(LeafSystem):
         self.DeclareVectorInputPort("state", plant.num_multibody_states())
         self.DeclareVectorInputPort("support_shares", max(1, len(self.core.foot_frames)))
         self.DeclareVectorInputPort("com_acceleration", 3)
+        self.DeclareVectorInputPort("joint_accelerations", plant.num_actuated_dofs())
         self.DeclareVectorOutputPort("actuation", plant.num_actuated_dofs(), self._calc)
 
     def _calc(self, context, output):
@@ -296,4 +316,62 @@ class GravityCompensation(LeafSystem):
         shares = shares_port.Eval(context) if shares_port.HasValue(context) else None
         acc_port = self.get_input_port(2)
         acc = acc_port.Eval(context) if acc_port.HasValue(context) else None
-        output.SetFromVector(self.core.calc(x[: self._nq], shares, acc))
+        qdd_port = self.get_input_port(3)
+        qdd = qdd_port.Eval(context) if qdd_port.HasValue(context) else None
+        output.SetFromVector(self.core.calc(x[: self._nq], shares, acc, qdd))
+
+
+class DesiredAcceleration(LeafSystem):
+    """Finite-difference accelerations of the swing leg's desired joint angles.
+
+    Input ``desired_state`` (2 n: q_des, v_des in actuator order, the IK's; q_des is used),
+    ``gait_phase`` (systems/gait_phase.py); output ``acceleration`` (n, actuator order): in
+    an SSP, on the swing leg's joints (``left_leg``/``right_leg``: their actuator indices),
+    the second difference (q(k) - 2 q(k-m) + q(k-2m)) / (m period)^2 over ``span`` = m ticks
+    (the acceleration about m ticks ago); 0 elsewhere, in a DSP and on the first 2 m ticks of
+    a swing. The IK's solution ripples at half the tick rate (about 0.1 mrad, which a
+    one-tick second difference turns into +-100 rad/s^2); an even m cancels that ripple.
+    The legs on the ground are left out: the ankle admittance makes their angles ripple more,
+    and their motion is the body's, which the CoM term already feeds forward. Discrete state,
+    updated every ``period``."""
+
+    def __init__(self, *, n: int, left_leg, right_leg, period: float, span: int = 4):
+        super().__init__()
+        require_positive("DesiredAcceleration period", period, unit="s")
+        if int(span) < 1:
+            raise ValueError(f"DesiredAcceleration span = {span}: must be >= 1 tick")
+        self._n, self._dt, self._m = int(n), float(period), int(span)
+        self._legs = {True: np.asarray(right_leg, int), False: np.asarray(left_leg, int)}
+        self.DeclareVectorInputPort("desired_state", 2 * self._n)
+        self._gait = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
+        # state: [q(k-1) .. q(k-2m) (2 m n), acceleration (n), swinging side (1: right,
+        # -1: left, 0: none), ticks of this swing so far]
+        self._h = 2 * self._m * self._n
+        self._xd = self.DeclareDiscreteState(self._h + self._n + 2)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+        self.DeclareVectorOutputPort("acceleration", self._n, self._calc, {self.xd_ticket()})
+
+    def _calc(self, context, output):
+        x = context.get_discrete_state(self._xd).get_value()
+        output.SetFromVector(x[self._h : self._h + self._n])
+
+    def _update(self, context, discrete_state):
+        n, m, h = self._n, self._m, self._h
+        x = context.get_discrete_state(self._xd).get_value()
+        q = self.get_input_port(0).Eval(context)[:n]
+        history = np.concatenate([q, x[: h - n]])  # q(k), q(k-1), .., q(k-2m+1)
+        phase = GaitPhase.from_vector(self._gait.Eval(context))
+        a = np.zeros(n)
+        side, ticks = 0.0, 0.0
+        if phase.is_ssp and phase.support_side != 0.0:
+            right = bool(phase.left_support)  # left support: the right leg swings
+            side = 1.0 if right else -1.0
+            ticks = x[h + n + 1] + 1.0 if x[h + n] == side else 1.0
+            if ticks > 2 * m:
+                legs = self._legs[right]
+                q_m = x[(m - 1) * n : m * n]  # q(k-m)
+                q_2m = x[(2 * m - 1) * n : 2 * m * n]  # q(k-2m)
+                a[legs] = (q[legs] - 2.0 * q_m[legs] + q_2m[legs]) / (m * self._dt) ** 2
+        discrete_state.get_mutable_vector(self._xd).SetFromVector(
+            np.concatenate([history, a, [side, ticks]])
+        )

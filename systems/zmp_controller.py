@@ -58,9 +58,12 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import (
     require_all_finite,
+    require_choice,
     require_in_range,
     require_positive,
 )
+
+FOOT_POINTS = ("measured", "plan")  # sources of the ZMP controller's foot points
 
 
 @dataclass
@@ -80,6 +83,10 @@ class ZmpControllerParams:
     force_control_in_ssp: bool = False  # also run (c) in SSP (else dz only leaks there)
     max_ankle_torque: float = 100.0  # N m, clamp of each desired ankle torque component
     wrench_reference_height: float = 0.1585  # m, height above the sole of the wrench point
+    # foot points a of the split and the desired torques: "measured" (the state estimator's
+    # sole points, where the measured torques are taken) or "plan" (the pattern generator's
+    # footholds); the walking builder wires the one named here to ``foot_positions``
+    foot_points: str = "plan"
 
     def validate(self, prefix: str = "zmp_controller") -> None:
         require_in_range(f"{prefix}.mass", self.mass, 1.0, 500.0, unit="kg")
@@ -107,6 +114,7 @@ class ZmpControllerParams:
         require_in_range(
             f"{prefix}.wrench_reference_height", self.wrench_reference_height, 0.0, 0.5, unit="m"
         )
+        require_choice(f"{prefix}.foot_points", self.foot_points, FOOT_POINTS)
         if self.mass * self.gravity + self.force_offset <= 0.0:
             raise ValueError(f"{prefix}.force_offset = {self.force_offset:g} N: m g + offset <= 0")
 

@@ -194,3 +194,75 @@ def test_gravity_compensation_system_matches_core():
     system.GetInputPort("com_acceleration").FixValue(context, [0.3, -0.5, 0.0])
     expected = _core(plant, "contact").calc(q, (1.0, 0.0), np.array([0.3, -0.5, 0.0]))
     np.testing.assert_allclose(system.GetOutputPort("actuation").Eval(context), expected)
+
+
+@pytest.mark.parametrize("shares", [(1.0, 0.0), (0.3, 0.7)])
+def test_joint_acceleration_feedforward_matches_inverse_dynamics(shares):
+    """With joint accelerations qdd (and a CoM acceleration a), B u + sum J^T w equals Drake's
+    inverse dynamics M vdot - tau_g with vdot = [0, a, qdd] (v = 0)."""
+    plant, model = _plant()
+    core = _core(plant, "contact")
+    q = _standing_q(plant, model, tweak=0.05)
+    a = np.array([0.3, -0.2, 0.1])  # [m/s^2]
+    qdd = np.zeros(plant.num_actuators())
+    for name, value in (("R_HipPitch_Joint", -12.0), ("R_Knee_Joint", 20.0)):
+        qdd[NAMES.index(name)] = value  # [rad/s^2]
+    u = core.calc(q, shares, a, qdd)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    vdot = plant.MakeActuationMatrix() @ qdd
+    vdot[3:6] = a
+    forces = MultibodyForces(plant)
+    plant.CalcForceElementsContribution(context, forces)
+    tau_id = plant.CalcInverseDynamics(context, vdot, forces)  # M vdot - tau_g (v = 0)
+    core.plant.SetPositions(core.context, q)
+    wrenches = core.foot_wrenches(-tau_id, np.asarray(shares))
+    generalized = plant.MakeActuationMatrix() @ u
+    for J, w in zip(core.foot_jacobians(), wrenches, strict=True):
+        generalized += J.T @ w
+    np.testing.assert_allclose(generalized, tau_id, atol=1e-6)
+    # the swing hip carries the leg's inertia: more than the CoM term alone
+    hip = NAMES.index("R_HipPitch_Joint")
+    assert abs(u[hip] - core.calc(q, shares, a)[hip]) > 5.0
+    # zero accelerations are the CoM term exactly
+    np.testing.assert_allclose(core.calc(q, shares, a, np.zeros_like(qdd)), core.calc(q, shares, a))
+
+
+def _gait(ssp: bool, left_support: bool = True, k: int = 1):
+    from systems.gait_phase import LEFT, RIGHT, GaitPhase
+
+    return GaitPhase(
+        is_ssp=ssp,
+        ssp_index=k,
+        time_in_phase=0.0,
+        ssp_time=0.6,
+        support_foot=np.zeros(2),
+        reference_landing=np.zeros(2),
+        support_side=LEFT if left_support else RIGHT,
+    ).to_vector()
+
+
+def test_desired_acceleration_is_the_swing_legs_second_difference():
+    """A quadratic q(t) = q0 + c t^2 on the swing leg gives 2 c there after 2 m ticks; a
+    half-rate ripple cancels; the support leg and a DSP give 0."""
+    from systems.joint_pd import DesiredAcceleration
+
+    n, dt, m = 4, 0.002, 4
+    sys = DesiredAcceleration(n=n, left_leg=[0, 1], right_leg=[2, 3], period=dt, span=m)
+    context = sys.CreateDefaultContext()
+    c = np.array([1.0, -2.0, 3.0, 4.0])  # [rad/s^2] / 2
+    out = []
+    for k in range(3 * m):
+        t = k * dt
+        ripple = 1e-4 * (-1.0) ** k  # [rad] the IK's half-rate ripple
+        q = 0.1 + c * t * t + ripple
+        sys.get_input_port(0).FixValue(context, np.concatenate([q, np.zeros(n)]))
+        sys.get_input_port(1).FixValue(context, _gait(True, left_support=True))
+        state = sys.EvalUniquePeriodicDiscreteUpdate(context)
+        context.SetDiscreteState(state)
+        out.append(sys.get_output_port(0).Eval(context).copy())
+    np.testing.assert_allclose(out[2 * m - 1], 0.0)  # not yet 2 m ticks of history
+    np.testing.assert_allclose(out[-1], [0.0, 0.0, 2 * c[2], 2 * c[3]], rtol=1e-6)
+    sys.get_input_port(1).FixValue(context, _gait(False))
+    context.SetDiscreteState(sys.EvalUniquePeriodicDiscreteUpdate(context))
+    np.testing.assert_allclose(sys.get_output_port(0).Eval(context), 0.0)  # DSP

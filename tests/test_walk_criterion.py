@@ -87,10 +87,13 @@ def test_the_criterion_fails_a_push_the_robot_cannot_take(caplog):
 # measured after the tuning rule (scripts/tune_methods.py), with [24]'s b_nom from the walking
 # pattern and landings measured once the foot is down, at the 2 ms default: methods 2 and 3 pass
 # the full criterion (17.9 and 23.6 mm, 12/12 pushes); method 4 walks the 14 steps but lands
-# 30.7 mm off F_des, because its F_des moves late in every SSP and its feet come down on time,
-# off the swing command (docs/decisions.md, "Method 2's landings")
+# 30.7 mm off F_des: eq. (3) holds the ZMP on F0 while its ZMP-MPC moves it, so its F_des
+# moves late; the pelvis pitches with the swing leg and carries the foot off its command; and
+# misses under the 15 mm measured-landing threshold ratchet through the ZMP controller's
+# admittance (docs/decisions.md, "Method 4's horizon and footstep weight")
 LANDS_LATE = {
-    "zmp_mpc_stepping": "F_des moves up to 37 mm in the last 0.3 s, at w_f = 100: 30.7 mm",
+    "zmp_mpc_stepping": "F_des moves up to 37 mm in the last 0.3 s and kept misses ratchet, "
+    "at w_f = 100: 30.7 mm",
 }
 WHOLE_BODY = [
     pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=LANDS_LATE[m]))

@@ -234,6 +234,43 @@ def test_one_lipm_height_everywhere_and_derived_values_left_out_of_the_scenario(
     assert sim.systems["cp_mpc"].core.omega == pytest.approx(omega)
 
 
+@pytest.mark.parametrize(
+    "foot_points, source", [("plan", "pattern_generator"), ("measured", "state_estimator")]
+)
+def test_zmp_controller_foot_points_come_from_the_named_source(foot_points, source):
+    s = WalkingScenario()
+    s.recording.enabled = False
+    s.zmp_controller.foot_points = foot_points
+    sim = build_walking_simulation(scenario=s)
+    zmp = sim.systems["zmp_controller"]
+    port = zmp.GetInputPort("foot_positions")
+    ((system, output),) = [
+        out
+        for (dst, i), out in sim.diagram.connection_map().items()
+        if dst is zmp and i == port.get_index()
+    ]
+    assert system.get_name() == source
+    assert system.get_output_port(output).get_name() == "foot_positions"
+
+
+def test_joint_acceleration_feedforward_is_wired_only_when_asked():
+    s = WalkingScenario()
+    s.recording.enabled = False
+    assert not s.joint_pd.joint_acceleration_feedforward  # off by default
+    assert "desired_acceleration" not in build_walking_simulation(scenario=s).systems
+    s.joint_pd.joint_acceleration_feedforward = True
+    sim = build_walking_simulation(scenario=s)
+    qdd = sim.systems["desired_acceleration"]
+    station = sim.systems["station"]
+    port = station.GetInputPort("joint_accelerations")
+    ((system, output),) = [
+        out
+        for (dst, i), out in sim.diagram.connection_map().items()
+        if dst is station and i == port.get_index()
+    ]
+    assert system is qdd and system.get_output_port(output).get_name() == "acceleration"
+
+
 def test_feedforward_mask_drops_the_stance_ankles():
     from models import ACTUATED_JOINT_NAMES as names
     from models import TOCABI

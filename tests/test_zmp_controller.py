@@ -232,6 +232,8 @@ def test_bad_parameters_and_inputs_are_refused():
         ZmpControllerParams(ankle_angle_limit=-0.1).validate()
     with pytest.raises(ValueError, match="alpha_cutoff_hz"):
         ZmpControllerParams(alpha_cutoff_hz=0.0).validate()
+    with pytest.raises(ValueError, match="foot_points"):
+        ZmpControllerParams(foot_points="ankles").validate()
     core = ZmpControllerCore(params=ZmpControllerParams())
     with pytest.raises(ValueError, match="desired_zmp"):
         core.desired_loads(core.initial_state(), [np.nan, 0.0], DSP, FEET)
