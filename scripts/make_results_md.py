@@ -64,6 +64,29 @@ WHOLEBODY_COMMAND = (
 )
 LIPM_COMMAND = ".venv/bin/python examples/disturbance_polygon.py --setting full"
 
+# The code the committed LIPM results come from (its trials carry this fingerprint): the CP
+# form of the CP-MPC, dF_1 free in the frozen window, early stop off (a survived trial runs
+# to the walk's end).
+LIPM_SOURCE_COMMIT = "c5f546f"
+LIPM_SOURCE_FINGERPRINT = "93edc9328df21aea"
+# The LIPM paper grids on earlier code (the condensed CP-MPC, dF_1 pinned to F_fix in the
+# frozen window), areas in (N s)^2 as quoted in README.md of commits d98f30f (70 % left),
+# ddfd857 (30 % left) and fa81bef (50 % left, Fig. 4(b)); their trial CSVs were not committed.
+PREVIOUS_LIPM_SOURCE = (
+    "the code of commits ea6b231 to cb4c17e (the condensed CP-MPC, dF_1 pinned to F_fix in "
+    "the frozen window), as quoted in README.md of commits d98f30f (70 % left), ddfd857 "
+    "(30 % left) and fa81bef (50 % left, Fig. 4(b)); those trials were not committed"
+)
+PREVIOUS_LIPM_3B = {
+    "proposed": {"p70": 9045, "p50": 10369, "p30": 9027},
+    "cpmpc_khadiv": {"p70": 7154, "p50": 9488, "p30": 12653},
+    "cp_feedback_khadiv": {"p70": 5991, "p50": 7745, "p30": 6556},
+    "zmp_mpc_stepping": {"p70": 9498, "p50": 10323, "p30": 13820},
+    "no_stepping": {"p70": 4376, "p50": 4921, "p30": 5803},
+}
+# Fig. 4(b) on that code: nominal T_dsp [s] -> (area without, with the DSP scaler).
+PREVIOUS_LIPM_4B = {0.3: (9027, 8909), 0.2: (8472, 8429), 0.1: (7747, 7647)}
+
 
 @dataclass
 class Vertex:
@@ -205,8 +228,12 @@ def vertex_table(sweep: Sweep, label_rows) -> list[str]:
     return table(header, rows)
 
 
-def fig3b_section(title: str, sweeps: dict, command: str) -> list[str]:
-    """Areas, the paper's ratios and vertices of the Fig. 3(b) grid (one sweep per case)."""
+def fig3b_section(
+    title: str, sweeps: dict, command: str, previous: dict | None = None
+) -> list[str]:
+    """Areas, the paper's ratios and vertices of the Fig. 3(b) grid (one sweep per case);
+    ``previous`` ({method: {case: area}}): an earlier code's areas, in a column beside each
+    case."""
     out = [f"## {title}", ""]
     cases = [(c, label) for c, label in FIG3B_CASES if c in sweeps]
     for c, label in cases:
@@ -221,25 +248,53 @@ def fig3b_section(title: str, sweeps: dict, command: str) -> list[str]:
         "",
     ]
     methods = [m for m in FIG3B_METHODS if all(m in sweeps[c].methods for c, _ in cases)]
+    before = previous or {}
+
+    def cells(ours, theirs):
+        """One cell per case: ours, then (with ``previous``) the earlier code's."""
+        out = []
+        for c, _ in cases:
+            out.append(ours(c))
+            if previous is not None:
+                out.append(theirs(c))
+        return out
+
+    def earlier_pct(top: str, base: str, c: str) -> str:
+        if c not in before.get(top, {}) or c not in before.get(base, {}):
+            return ""
+        return pct(before[top][c], before[base][c])
+
     rows = [
-        [METHOD_LABELS[m]] + [f"{sweeps[c].areas[(m, c)]:.0f}" for c, _ in cases] for m in methods
+        [METHOD_LABELS[m]]
+        + cells(
+            lambda c, m=m: f"{sweeps[c].areas[(m, c)]:.0f}",
+            lambda c, m=m: f"{before[m][c]:.0f}" if c in before.get(m, {}) else "",
+        )
+        for m in methods
     ]
     for base, paper in PAPER_OVER.items():
         if base not in methods:
             continue
-        cells = [
-            f"{pct(sweeps[c].areas[('proposed', c)], sweeps[c].areas[(base, c)])} "
-            f"(paper {paper[c]:+.1f} %)"
-            for c, _ in cases
-        ]
-        rows.append([f"proposed over method {METHOD_NUMBERS[base]}"] + cells)
+        row = cells(
+            lambda c, base=base, paper=paper: (
+                f"{pct(sweeps[c].areas[('proposed', c)], sweeps[c].areas[(base, c)])} "
+                f"(paper {paper[c]:+.1f} %)"
+            ),
+            lambda c, base=base: earlier_pct("proposed", base, c),
+        )
+        rows.append([f"proposed over method {METHOD_NUMBERS[base]}"] + row)
     if "no_stepping" in methods:
-        cells = [
-            pct(sweeps[c].areas[("proposed", c)], sweeps[c].areas[("no_stepping", c)])
-            for c, _ in cases
-        ]
-        rows.append(["proposed over no stepping (not in the paper)"] + cells)
-    out += table(["method"] + [label for _, label in cases], rows)
+        row = cells(
+            lambda c: pct(sweeps[c].areas[("proposed", c)], sweeps[c].areas[("no_stepping", c)]),
+            lambda c: earlier_pct("proposed", "no_stepping", c),
+        )
+        rows.append(["proposed over no stepping (not in the paper)"] + row)
+    header = ["method"]
+    for _, label in cases:
+        header.append(label)
+        if previous is not None:
+            header.append(f"{label}, earlier code")
+    out += table(header, rows)
     out += [
         "",
         "Vertices: the largest impulse survived [N s] per push direction (paper convention: "
@@ -253,8 +308,11 @@ def fig3b_section(title: str, sweeps: dict, command: str) -> list[str]:
     return out
 
 
-def fig4b_section(title: str, sweep: Sweep, command: str) -> list[str]:
-    """Areas with and without the DSP scaler at each nominal T_dsp, vertices, shortest DSP."""
+def fig4b_section(
+    title: str, sweep: Sweep, command: str, previous: dict | None = None
+) -> list[str]:
+    """Areas with and without the DSP scaler at each nominal T_dsp, vertices, shortest DSP;
+    ``previous`` ({T_dsp: (area without, with the scaler)}): an earlier code's, beside them."""
     out = [f"## {title}", "", f"- {provenance(sweep)}", ""]
     out += [
         f"Push at SSP 5 (left support) with 30 % of the SSP left, 0.2 s, {setting_text(sweep)}. "
@@ -270,15 +328,18 @@ def fig4b_section(title: str, sweep: Sweep, command: str) -> list[str]:
         off, on = sweep.areas[("proposed", c)], sweep.areas[("proposed_dsp", c)]
         versus = "" if c == cases[0] else pct(off, longest)
         paper_vs = PAPER_VS_LONGEST.get(t, "")
-        rows.append(
-            [
-                f"{t:g} s",
-                f"{off:.0f}",
-                f"{on:.0f}",
-                f"{pct(on, off)} ({PAPER_SCALER_GAIN.get(t, 'n/a')})",
-                f"{versus} ({paper_vs})" if versus else "",
-            ]
-        )
+        row = [
+            f"{t:g} s",
+            f"{off:.0f}",
+            f"{on:.0f}",
+            f"{pct(on, off)} ({PAPER_SCALER_GAIN.get(t, 'n/a')})",
+            f"{versus} ({paper_vs})" if versus else "",
+        ]
+        if previous is not None:
+            earlier = previous.get(t)
+            row.append("" if earlier is None else f"{earlier[0]:.0f} / {earlier[1]:.0f}")
+            row.append("" if earlier is None else pct(earlier[1], earlier[0]))
+        rows.append(row)
     header = [
         "nominal T_dsp",
         "without the scaler",
@@ -286,6 +347,8 @@ def fig4b_section(title: str, sweep: Sweep, command: str) -> list[str]:
         "scaler gain (paper)",
         f"without, vs {sweep.t_dsp[cases[0]]:g} s without (paper)",
     ]
+    if previous is not None:
+        header += ["earlier code: without / with", "earlier code: scaler gain"]
     out += table(header, rows) + ["", "Vertices [N s]:", ""]
     spec_rows = [
         ([f"{sweep.t_dsp[c]:g} s", on_off], m, c)
@@ -304,7 +367,8 @@ def fig4b_section(title: str, sweep: Sweep, command: str) -> list[str]:
         cells = []
         for d in sweep.directions:
             row = sweep.vertices[("proposed_dsp", c, d)].row
-            cells.append("" if row is None else f"{float(row['min_dsp_time']):.3f}")
+            value = "" if row is None else row.get("min_dsp_time", "")
+            cells.append(f"{float(value):.3f}" if value else "")
         rows.append([f"{sweep.t_dsp[c]:g} s"] + cells)
     out += table(["nominal T_dsp"] + [f"{d:g}" for d in sweep.directions], rows)
     return out + [""]
@@ -317,21 +381,235 @@ def committed(results_dir: Path, pattern: str) -> dict:
     return {p.stem: read_sweep(p) for p in paths}
 
 
-def backend_sections(results_dir: Path, prefix: str, title: str, command: str) -> list[str]:
+def backend_sections(
+    results_dir: Path,
+    prefix: str,
+    title: str,
+    command: str,
+    previous_3b: dict | None = None,
+    previous_4b: dict | None = None,
+) -> list[str]:
     sweeps = committed(results_dir, f"{prefix}*.csv")
     out = []
-    grid3 = {
+    grid3 = fig3b_grid(sweeps, prefix)
+    if grid3:
+        out += fig3b_section(
+            f"{title}: Fig. 3(b), the paper's grid", grid3, command, previous=previous_3b
+        )
+    if f"{prefix}4b_full" in sweeps:
+        out += fig4b_section(
+            f"{title}: Fig. 4(b), the paper's grid",
+            sweeps[f"{prefix}4b_full"],
+            command,
+            previous=previous_4b,
+        )
+    return out
+
+
+def fig3b_grid(sweeps: dict, prefix: str) -> dict:
+    """{case: Sweep} of the committed Fig. 3(b) cases."""
+    return {
         c: sweeps[f"{prefix}3b_full_{c}"]
         for c, _ in FIG3B_CASES
         if f"{prefix}3b_full_{c}" in sweeps
     }
-    if grid3:
-        out += fig3b_section(f"{title}: Fig. 3(b), the paper's grid", grid3, command)
-    if f"{prefix}4b_full" in sweeps:
-        out += fig4b_section(
-            f"{title}: Fig. 4(b), the paper's grid", sweeps[f"{prefix}4b_full"], command
-        )
+
+
+def joined(items: list[str]) -> str:
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def lipm_findings(grid3: dict, fig4b: Sweep | None) -> list[str]:
+    """Which of the paper's Sec. VI-B claims the committed LIPM grids reproduce, one
+    sentence per claim, in plain words computed from the areas."""
+    held, missed = [], []
+    cases = [(c, label) for c, label in FIG3B_CASES if c in grid3]
+    largest, trails = [], []
+    for c, label in cases:
+        areas = grid3[c].areas
+        below = [
+            f"method {n}"
+            for m, n in METHOD_NUMBERS.items()
+            if (m, c) in areas and areas[("proposed", c)] <= areas[(m, c)]
+        ]
+        if below:
+            trails.append(f"at {label} the proposed method is not above {joined(below)}")
+        else:
+            largest.append(label)
+    if largest:
+        held.append(f"the proposed method has the largest area of the four at {joined(largest)}")
+    missed += trails
+    for base, paper in PAPER_OVER.items():
+        above, not_above = [], []
+        for c, label in cases:
+            areas = grid3[c].areas
+            if (base, c) not in areas:
+                continue
+            text = (
+                f"{pct(areas[('proposed', c)], areas[(base, c)])} at {label} "
+                f"(paper {paper[c]:+.1f} %)"
+            )
+            (above if areas[("proposed", c)] > areas[(base, c)] else not_above).append(text)
+        for group, bucket in ((above, held), (not_above, missed)):
+            if group:
+                bucket.append(
+                    f"the proposed method over method {METHOD_NUMBERS[base]}: {joined(group)}"
+                )
+    if fig4b is not None:
+        cases = sorted(fig4b.cases, key=lambda c: -fig4b.t_dsp[c])
+        gains = {
+            fig4b.t_dsp[c]: (fig4b.areas[("proposed", c)], fig4b.areas[("proposed_dsp", c)])
+            for c in cases
+        }
+        gain, loss = [], []
+        for t, (off, on) in gains.items():
+            text = f"{pct(on, off)} at {t:g} s (paper {PAPER_SCALER_GAIN.get(t, 'n/a')})"
+            (gain if on > off else loss).append(text)
+        for group, bucket in ((gain, held), (loss, missed)):
+            if group:
+                bucket.append(f"the DSP scaler's gain in area: {joined(group)}")
+        longest = fig4b.t_dsp[cases[0]]
+        for c in cases[1:]:
+            t = fig4b.t_dsp[c]
+            off, ref = fig4b.areas[("proposed", c)], fig4b.areas[("proposed", cases[0])]
+            paper = PAPER_VS_LONGEST.get(t, "")
+            if paper == "walking unstable":
+                missed.append(
+                    f"without the scaler the walk with a {t:g} s DSP stays up (area {off:.0f}, "
+                    f"{pct(off, ref)} against {longest:g} s), where the paper's is unstable"
+                )
+            elif paper:
+                (held if off < ref else missed).append(
+                    f"without the scaler a {t:g} s DSP changes the area by {pct(off, ref)} "
+                    f"against {longest:g} s (paper {paper})"
+                )
+    out = []
+    if held:
+        out.append("Reproduced on the LIPM: " + "; ".join(held) + ".")
+    if missed:
+        out.append("Not reproduced: " + "; ".join(missed) + ".")
+    return [" ".join(out), ""] if out else []
+
+
+def earlier_only(grid3: dict, fig4b: Sweep | None) -> list[str]:
+    """The earlier code's LIPM areas of the grids not committed on this code, beside the
+    paper's figures."""
+    out = []
+    missing = [(c, label) for c, label in FIG3B_CASES if c not in grid3]
+    if missing:
+        rows = [
+            [METHOD_LABELS[m]] + [f"{PREVIOUS_LIPM_3B[m][c]:.0f}" for c, _ in missing]
+            for m in FIG3B_METHODS
+        ]
+        for base, paper in PAPER_OVER.items():
+            rows.append(
+                [f"proposed over method {METHOD_NUMBERS[base]}"]
+                + [
+                    f"{pct(PREVIOUS_LIPM_3B['proposed'][c], PREVIOUS_LIPM_3B[base][c])} "
+                    f"(paper {paper[c]:+.1f} %)"
+                    for c, _ in missing
+                ]
+            )
+        out += [
+            "Fig. 3(b) on the earlier code, the cases not committed on this code, areas in "
+            "(N s)^2:",
+            "",
+            *table(["method"] + [f"{label}, earlier code" for _, label in missing], rows),
+            "",
+        ]
+    if fig4b is None:
+        longest = max(PREVIOUS_LIPM_4B)
+        rows = []
+        for t in sorted(PREVIOUS_LIPM_4B, reverse=True):
+            off, on = PREVIOUS_LIPM_4B[t]
+            versus = "" if t == longest else pct(off, PREVIOUS_LIPM_4B[longest][0])
+            paper_vs = PAPER_VS_LONGEST.get(t, "")
+            rows.append(
+                [
+                    f"{t:g} s",
+                    f"{off:.0f}",
+                    f"{on:.0f}",
+                    f"{pct(on, off)} ({PAPER_SCALER_GAIN.get(t, 'n/a')})",
+                    f"{versus} ({paper_vs})" if versus else "",
+                ]
+            )
+        header = [
+            "nominal T_dsp",
+            "without the scaler",
+            "with the scaler",
+            "scaler gain (paper)",
+            f"without, vs {longest:g} s without (paper)",
+        ]
+        out += [
+            "Fig. 4(b) on the earlier code (30 % left), areas in (N s)^2:",
+            "",
+            *table(header, rows),
+            "",
+        ]
     return out
+
+
+def lipm_sections(results_dir: Path) -> list[str]:
+    """The LIPM part: where the trials come from, the paper's claims they reproduce, the
+    commands of the grids not committed, then the grids beside the earlier code's areas."""
+    prefix = "dp_lipm_"
+    sweeps = committed(results_dir, f"{prefix}*.csv")
+    grid3 = fig3b_grid(sweeps, prefix)
+    fig4b = sweeps.get(f"{prefix}4b_full")
+    commands = [
+        f"{LIPM_COMMAND} --cases {c} --out results/{prefix}3b_full_{c}"
+        for c, _ in FIG3B_CASES
+        if c not in grid3
+    ]
+    if fig4b is None:
+        commands.append(f"{LIPM_COMMAND} --figure 4b --out results/{prefix}4b_full")
+    out = ["## LIPM", ""]
+    if not sweeps:
+        return out + [
+            "The LIPM grids are not committed. These commands run them (500-720 trials and "
+            "1.5-3 h each on one core, early stop off) and write the CSVs this script reads:",
+            "",
+            "```bash",
+            *commands,
+            "```",
+            "",
+        ]
+    fingerprints = sorted({f for sweep in sweeps.values() for f in sweep.fingerprints})
+    if fingerprints == [LIPM_SOURCE_FINGERPRINT]:
+        source = (
+            f"The LIPM trials come from commit {LIPM_SOURCE_COMMIT} (code fingerprint "
+            f"{LIPM_SOURCE_FINGERPRINT} in their `fingerprint` column)"
+        )
+    else:
+        source = f"The LIPM trials carry the code fingerprint {', '.join(fingerprints)}"
+    out += [
+        f"{source}: the CP form of the CP-MPC, dF_1 free in the frozen window (the default, "
+        "[dF_1 in the frozen window](decisions.md#df_1-in-the-frozen-window)), early stop "
+        "off (the default: a survived trial runs to the walk's end). "
+        'Beside each of their figures stand the paper\'s and, as "earlier code", the areas '
+        f"of the same grids on {PREVIOUS_LIPM_SOURCE}.",
+        "",
+        *lipm_findings(grid3, fig4b),
+    ]
+    if commands:
+        out += [
+            "Not committed yet on this code; these commands run them (500-720 trials and "
+            "1.5-3 h each on one core) and write the CSVs this script reads:",
+            "",
+            "```bash",
+            *commands,
+            "```",
+            "",
+        ]
+        out += earlier_only(grid3, fig4b)
+    return out + backend_sections(
+        results_dir,
+        prefix,
+        "LIPM",
+        LIPM_COMMAND,
+        previous_3b=PREVIOUS_LIPM_3B,
+        previous_4b=PREVIOUS_LIPM_4B,
+    )
 
 
 def render(results_dir: Path = RESULTS) -> str:
@@ -354,25 +632,7 @@ def render(results_dir: Path = RESULTS) -> str:
         "",
     ]
     out += backend_sections(results_dir, "dp_wholebody_", "Whole body", WHOLEBODY_COMMAND)
-    lipm = backend_sections(results_dir, "dp_lipm_", "LIPM", LIPM_COMMAND)
-    if lipm:
-        out += lipm
-    else:
-        out += [
-            "## LIPM",
-            "",
-            "The LIPM grids are not committed. These commands run them (25-40 min and "
-            "570-720 trials each on 2 cores) and write the CSVs this script reads:",
-            "",
-            "```bash",
-            *[
-                f"{LIPM_COMMAND} --cases {c} --out results/dp_lipm_3b_full_{c}"
-                for c, _ in FIG3B_CASES
-            ],
-            f"{LIPM_COMMAND} --figure 4b --out results/dp_lipm_4b_full",
-            "```",
-            "",
-        ]
+    out += lipm_sections(results_dir)
     return "\n".join(out).rstrip() + "\n"
 
 
