@@ -14,10 +14,11 @@ robot survives (no fall until the planned walk ends) is found by bisection. Writ
 <out>_polygons.csv (vertices, status, area) and <out>.png (polar plot); prints the areas.
 Every other direction starts its bisection from a checked bracket around its neighbours'
 vertices (``--no-neighbour-brackets``: all from [low, high]). ``--early-stop on|off`` ends a
-trial, survived, once the robot has recovered (sweeps.early_stop; default: on for the LIPM,
-where it was validated, off for the whole body). Bad flags (a direction that is not a finite
-number or repeats, a bracket or count out of range, an unreachable Dask scheduler, early stop
-for a backend without a criterion) stop it with one line before any trial.
+trial, survived, once the robot has recovered (sweeps.early_stop; default: off on both
+backends until its validation passes 200 near-limit trials, docs/decisions.md "Early stop").
+Bad flags (a direction that is not a finite number or repeats, a bracket or count out of range,
+an unreachable Dask scheduler, early stop for a backend without a criterion) stop it with one
+line before any trial.
 """
 
 import argparse
@@ -120,8 +121,8 @@ def main(argv=None) -> int:
         "--early-stop",
         choices=("default", "on", "off"),
         default="default",
-        help="end a trial once the robot has recovered (sweeps.early_stop); default: on "
-        "where the criterion is validated (LIPM), off elsewhere",
+        help="end a trial once the robot has recovered (sweeps.early_stop); default: on only "
+        "where the criterion is validated (none yet: docs/decisions.md, Early stop)",
     )
     p.add_argument(
         "--no-neighbour-brackets",
