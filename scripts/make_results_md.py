@@ -67,8 +67,9 @@ LIPM_COMMAND = ".venv/bin/python examples/disturbance_polygon.py --setting full"
 # The code the committed LIPM results come from (its trials carry this fingerprint): the CP
 # form of the CP-MPC, dF_1 free in the frozen window, early stop off (a survived trial runs
 # to the walk's end).
-LIPM_SOURCE_COMMIT = "c5f546f"
-LIPM_SOURCE_FINGERPRINT = "93edc9328df21aea"
+# fingerprint -> commit; the two commits' LIPM blocks compute the same values (the changes
+# between them were checked bit-identical on the LIPM Fig. 3(a) / 4(a) runs)
+LIPM_SOURCES = {"93edc9328df21aea": "c5f546f", "6b33b3222ca78597": "3066947"}
 # The LIPM paper grids on earlier code (the condensed CP-MPC, dF_1 pinned to F_fix in the
 # frozen window), areas in (N s)^2 as quoted in README.md of commits d98f30f (70 % left),
 # ddfd857 (30 % left) and fa81bef (50 % left, Fig. 4(b)); their trial CSVs were not committed.
@@ -575,11 +576,20 @@ def lipm_sections(results_dir: Path) -> list[str]:
             "",
         ]
     fingerprints = sorted({f for sweep in sweeps.values() for f in sweep.fingerprints})
-    if fingerprints == [LIPM_SOURCE_FINGERPRINT]:
-        source = (
-            f"The LIPM trials come from commit {LIPM_SOURCE_COMMIT} (code fingerprint "
-            f"{LIPM_SOURCE_FINGERPRINT} in their `fingerprint` column)"
-        )
+    if fingerprints and all(f in LIPM_SOURCES for f in fingerprints):
+        named = [
+            f"commit {LIPM_SOURCES[sweep.fingerprints[0]]} (`results/{sweep.stem}.csv`, code "
+            f"fingerprint {sweep.fingerprints[0]})"
+            for sweep in sweeps.values()
+            if len(sweep.fingerprints) == 1
+        ]
+        source = "The LIPM trials come from the code of " + " and of ".join(named)
+        if len(set(fingerprints)) > 1:
+            source += (
+                "; the LIPM blocks of those commits compute the same values (the changes "
+                "between them keep every operation; the LIPM Fig. 3(a) and 4(a) runs are "
+                "bit-identical)"
+            )
     else:
         source = f"The LIPM trials carry the code fingerprint {', '.join(fingerprints)}"
     out += [
