@@ -587,8 +587,8 @@ def lipm_sections(results_dir: Path) -> list[str]:
         if len(set(fingerprints)) > 1:
             source += (
                 "; the LIPM blocks of those commits compute the same values (the changes "
-                "between them keep every operation; the LIPM Fig. 3(a) and 4(a) runs are "
-                "bit-identical)"
+                "between them keep every operation; the LIPM Fig. 3(a) and 4(a) examples print "
+                "the same figures)"
             )
     else:
         source = f"The LIPM trials carry the code fingerprint {', '.join(fingerprints)}"
