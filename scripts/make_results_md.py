@@ -577,11 +577,13 @@ def lipm_sections(results_dir: Path) -> list[str]:
         ]
     fingerprints = sorted({f for sweep in sweeps.values() for f in sweep.fingerprints})
     if fingerprints and all(f in LIPM_SOURCES for f in fingerprints):
+        stems: dict[str, list[str]] = {}  # fingerprint -> CSVs, in the sweeps' order
+        for sweep in sweeps.values():
+            for f in sweep.fingerprints:
+                stems.setdefault(f, []).append(f"`results/{sweep.stem}.csv`")
         named = [
-            f"commit {LIPM_SOURCES[sweep.fingerprints[0]]} (`results/{sweep.stem}.csv`, code "
-            f"fingerprint {sweep.fingerprints[0]})"
-            for sweep in sweeps.values()
-            if len(sweep.fingerprints) == 1
+            f"commit {LIPM_SOURCES[f]} ({', '.join(csvs)}, code fingerprint {f})"
+            for f, csvs in stems.items()
         ]
         source = "The LIPM trials come from the code of " + " and of ".join(named)
         if len(set(fingerprints)) > 1:
