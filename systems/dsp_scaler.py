@@ -36,11 +36,11 @@ from pydrake.systems.framework import BasicVector, LeafSystem, NumericParameterI
 
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import (
-    require_all_finite,
     require_in_range,
     require_length,
     require_nonnegative,
     require_positive,
+    require_sized_finite,
 )
 
 
@@ -134,10 +134,7 @@ class DspScalerCore:
             ("step_update", fix, 3),
             ("gait_phase", g, GAIT_PHASE_SIZE),
         )
-        for name, value, n in inputs:
-            if value.shape != (n,):
-                require_length(f"DspScaler.{name}", np.ravel(value), n)
-        require_all_finite([(f"DspScaler.{name}", value) for name, value, _ in inputs])
+        require_sized_finite("DspScaler", inputs)
         prev = np.asarray(state, float)
         new = prev.copy()
         is_ssp = GaitPhase.from_vector(g).is_ssp

@@ -40,13 +40,13 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.qp_logging import solve_logged
 from systems.validation import (
-    require_all_finite,
     require_choice,
     require_in_range,
     require_length,
     require_nonnegative,
     require_ordered,
     require_positive,
+    require_sized_finite,
 )
 
 logger = logging.getLogger(__name__)
@@ -397,10 +397,7 @@ class SteppingCore:
         ]
         if plan_cp_offset is not None:
             inputs.append(("plan_cp_offset", plan_cp_offset, 2))
-        for name, value, n in inputs:
-            if np.shape(value) != (n,):
-                require_length(f"SteppingController.{name}", np.ravel(value), n)
-        require_all_finite([(f"SteppingController.{name}", value) for name, value, _ in inputs])
+        require_sized_finite("SteppingController", inputs)
         prev = np.asarray(state, float)
         phase = GaitPhase.from_vector(gait_phase)
         is_ssp, k, t = phase.is_ssp, phase.ssp_index, max(phase.time_in_phase, 0.0)

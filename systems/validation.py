@@ -76,6 +76,15 @@ def require_length(name: str, value: Iterable, length: int) -> None:
         raise ValueError(f"{name} has {n} entries: must have exactly {length}")
 
 
+def require_sized_finite(prefix: str, inputs) -> None:
+    """``require_length`` and ``require_all_finite`` for (name, value, length) triples, each
+    name reported as ``prefix.name``; the common case (right-sized 1-D arrays) costs one sum."""
+    for name, value, n in inputs:
+        if np.shape(value) != (n,):
+            require_length(f"{prefix}.{name}", np.ravel(value), n)
+    require_all_finite([(f"{prefix}.{name}", value) for name, value, _ in inputs])
+
+
 def require_ordered(name_low: str, low: float, name_high: str, high: float) -> None:
     """Raise unless low <= high (both finite)."""
     require_finite(name_low, low)

@@ -234,6 +234,17 @@ def test_one_lipm_height_everywhere_and_derived_values_left_out_of_the_scenario(
     assert sim.systems["cp_mpc"].core.omega == pytest.approx(omega)
 
 
+def _source_of(sim, system, input_name: str):
+    """(system, output index) wired into ``system``'s input ``input_name``."""
+    index = system.GetInputPort(input_name).get_index()
+    ((source, output),) = [
+        out
+        for (dst, i), out in sim.diagram.connection_map().items()
+        if dst is system and i == index
+    ]
+    return source, output
+
+
 @pytest.mark.parametrize(
     "foot_points, source", [("plan", "pattern_generator"), ("measured", "state_estimator")]
 )
@@ -242,13 +253,7 @@ def test_zmp_controller_foot_points_come_from_the_named_source(foot_points, sour
     s.recording.enabled = False
     s.zmp_controller.foot_points = foot_points
     sim = build_walking_simulation(scenario=s)
-    zmp = sim.systems["zmp_controller"]
-    port = zmp.GetInputPort("foot_positions")
-    ((system, output),) = [
-        out
-        for (dst, i), out in sim.diagram.connection_map().items()
-        if dst is zmp and i == port.get_index()
-    ]
+    system, output = _source_of(sim, sim.systems["zmp_controller"], "foot_positions")
     assert system.get_name() == source
     assert system.get_output_port(output).get_name() == "foot_positions"
 
@@ -261,13 +266,7 @@ def test_joint_acceleration_feedforward_is_wired_only_when_asked():
     s.joint_pd.joint_acceleration_feedforward = True
     sim = build_walking_simulation(scenario=s)
     qdd = sim.systems["desired_acceleration"]
-    station = sim.systems["station"]
-    port = station.GetInputPort("joint_accelerations")
-    ((system, output),) = [
-        out
-        for (dst, i), out in sim.diagram.connection_map().items()
-        if dst is station and i == port.get_index()
-    ]
+    system, output = _source_of(sim, sim.systems["station"], "joint_accelerations")
     assert system is qdd and system.get_output_port(output).get_name() == "acceleration"
 
 
