@@ -58,9 +58,9 @@ from diagrams.tocabi_station import TocabiStation, make_tocabi_station
 from diagrams.walking_scenario import WalkingScenario
 from systems.capture_point import cp_distance_outside
 from systems.com_trajectory import ComTrajectory
+from systems.desired_acceleration import DesiredAcceleration
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
 from systems.gait_phase import GAIT_PHASE_SIZE, REFERENCE_LANDING
-from systems.joint_pd import DesiredAcceleration
 from systems.meshcat_recording import MarkerRecorder, start_recording
 from systems.standing_pose import ik_for_standing
 from systems.swing_foot import SwingFootTrajectory

@@ -63,6 +63,10 @@ WHOLEBODY_COMMAND = (
     "--scenario examples/scenarios/push_recovery.yaml --setting full"
 )
 LIPM_COMMAND = ".venv/bin/python examples/disturbance_polygon.py --setting full"
+WHOLEBODY_QUICK_COMMAND = (
+    ".venv/bin/python examples/disturbance_polygon.py --backend wholebody "
+    "--scenario examples/scenarios/push_recovery.yaml --setting quick"
+)
 
 # The code the committed LIPM results come from (its trials carry this fingerprint): the CP
 # form of the CP-MPC, dF_1 free in the frozen window, early stop off (a survived trial runs
@@ -407,13 +411,61 @@ def backend_sections(
     return out
 
 
-def fig3b_grid(sweeps: dict, prefix: str) -> dict:
-    """{case: Sweep} of the committed Fig. 3(b) cases."""
+def fig3b_grid(sweeps: dict, prefix: str, setting: str = "full") -> dict:
+    """{case: Sweep} of the committed Fig. 3(b) cases of a setting (full or quick)."""
     return {
-        c: sweeps[f"{prefix}3b_full_{c}"]
+        c: sweeps[f"{prefix}3b_{setting}_{c}"]
         for c, _ in FIG3B_CASES
-        if f"{prefix}3b_full_{c}" in sweeps
+        if f"{prefix}3b_{setting}_{c}" in sweeps
     }
+
+
+def restricted_area(sweep: Sweep, method: str, case: str, directions) -> float | None:
+    """The area of a sweep's polygon through its vertices at ``directions`` only (None when
+    the sweep lacks one of them): a paper-grid sweep seen at the quick setting's directions."""
+    if any((method, case, d) not in sweep.vertices for d in directions):
+        return None
+    radii = [sweep.vertices[(method, case, d)].survived for d in directions]
+    return polygon_area(tuple(directions), radii)
+
+
+def quick_sections(results_dir: Path, prefix: str, title: str, command: str) -> list[str]:
+    """The quick-setting sweeps (4 directions, 10 N s) of the current code, beside the
+    committed paper grid's polygons through the same 4 directions (the earlier code's)."""
+    sweeps = committed(results_dir, f"{prefix}*.csv")
+    full3, quick3 = fig3b_grid(sweeps, prefix), fig3b_grid(sweeps, prefix, "quick")
+    out = []
+    if quick3:
+        first = next(iter(quick3.values()))
+        previous = {}
+        for c, grid in full3.items():
+            for m in FIG3B_METHODS:
+                area = restricted_area(grid, m, c, first.directions)
+                if area is not None:
+                    previous.setdefault(m, {})[c] = area
+        out += fig3b_section(
+            f"{title}: Fig. 3(b), the quick setting", quick3, command, previous=previous or None
+        )
+        out += [
+            '"Earlier code": the committed paper grid (above) through its vertices at the same '
+            f"{len(first.directions)} directions, i.e. the quadrilateral of the 12-direction "
+            "polygon; its vertices are bisected to 1 N s, these to 10 N s.",
+            "",
+        ]
+    quick4, full4 = sweeps.get(f"{prefix}4b_quick"), sweeps.get(f"{prefix}4b_full")
+    if quick4 is not None:
+        previous = None
+        if full4 is not None:
+            previous = {}
+            for c in full4.cases:
+                off = restricted_area(full4, "proposed", c, quick4.directions)
+                on = restricted_area(full4, "proposed_dsp", c, quick4.directions)
+                if off is not None and on is not None:
+                    previous[full4.t_dsp[c]] = (off, on)
+        out += fig4b_section(
+            f"{title}: Fig. 4(b), the quick setting", quick4, command, previous=previous
+        )
+    return out
 
 
 def joined(items: list[str]) -> str:
@@ -644,6 +696,9 @@ def render(results_dir: Path = RESULTS) -> str:
         "",
     ]
     out += backend_sections(results_dir, "dp_wholebody_", "Whole body", WHOLEBODY_COMMAND)
+    out += quick_sections(
+        results_dir, "dp_wholebody_", "Whole body, current code", WHOLEBODY_QUICK_COMMAND
+    )
     out += lipm_sections(results_dir)
     return "\n".join(out).rstrip() + "\n"
 

@@ -44,8 +44,8 @@ MEANING = {
     "station.com_acceleration": "desired CoM acceleration a for the inertial feed-forward "
     "[m/s^2], world",
     "station.joint_accelerations": "desired joint accelerations of the 33 actuated joints for "
-    "the inertial feed-forward [rad/s^2], actuator order (wired with "
-    "joint_pd.joint_acceleration_feedforward)",
+    "the inertial feed-forward [rad/s^2], actuator order (wired unless "
+    "joint_pd.joint_acceleration_feedforward is false)",
     "station.state": "plant state: q (pelvis quaternion w, x, y, z, pelvis x, y, z [m], 33 "
     "joints [rad]) then v (pelvis angular, linear velocity [rad/s, m/s], 33 joints [rad/s])",
     "station.com": "CoM [m], world",
@@ -133,6 +133,9 @@ MEANING = {
     "error [rad]",
     "velocity_feedforward.desired_state": Q_DES + " (in: from the IK; out: v_des of the "
     "dropped joints set to 0)",
+    "desired_acceleration.desired_state": Q_DES + " (from the IK; q_des is used)",
+    "acceleration": "desired joint accelerations of the swing leg [rad/s^2], actuator order "
+    "(the second difference of q_des over 4 ticks; 0 on the other joints and in the DSP)",
     # LIPM diagram (systems/lipm_plant.py, systems/push.py)
     "zmp_command": "commanded ZMP x, y [m]",
     "external_force": "push force [N], world (z ignored)",

@@ -12,10 +12,10 @@ decays as e(t) = e(0) exp(-k t) while the ZMP is not saturated (k = omega (K - 1
 Gain: the published TOCABI "CP feedback -> desired ZMP gain" (controller_params.json, group
 zmp_ctrl: 1.4 in x, 1.3 in y) is dimensionless: it multiplies the CP error in metres and gives
 a ZMP offset in metres, i.e. it is K above (not k). With omega = sqrt(9.81 / 0.886) = 3.33 1/s
-the CP error decays at k = omega (K - 1) = 1.33 1/s (x) and 1.00 1/s (y). The default is
-K = 2.2 on both axes (k = 4.0 1/s), chosen by the comparison methods' tuning rule
-(``scripts/tune_methods.py``): with the published gains method 3 falls in the walk in place
-without a push on the whole body.
+the CP error decays at k = omega (K - 1) = 1.33 1/s (x) and 1.00 1/s (y). They are the
+default: the comparison methods' tuning rule (``scripts/tune_methods.py``) keeps a published
+value that passes the walk criterion, and with the swing leg's inertial feed-forward and
+measured landings method 3 walks in place on the whole body within 5.7 mm of F_des with them.
 
 Inputs are those of ``CpMpcController`` (``capture_point``, ``horizon`` from the pattern
 generator) and the outputs are the same, so the block drops in for the CP-MPC:
@@ -45,8 +45,8 @@ from systems.validation import require_finite, require_in_range
 class CpFeedbackParams:
     """Gains of the instantaneous CP feedback law (the tuning rule's; published 1.4 / 1.3)."""
 
-    gain_x: float = 2.2  # K_x = 1 + k_x / omega [-] (tuning rule; zmp_ctrl, published 1.4)
-    gain_y: float = 2.2  # K_y = 1 + k_y / omega [-] (tuning rule; zmp_ctrl, published 1.3)
+    gain_x: float = 1.4  # K_x = 1 + k_x / omega [-] (published, zmp_ctrl; kept by the rule)
+    gain_y: float = 1.3  # K_y = 1 + k_y / omega [-] (published, zmp_ctrl; kept by the rule)
 
     def validate(self, prefix: str = "cp_feedback") -> None:
         # K > 1: the CP error must decay (k > 0); K = 1 is open loop, K < 1 diverges

@@ -167,13 +167,21 @@ def simulate_until_fall(
     fd_context = fall_detector.GetMyContextFromRoot(root)
     reasons: list[str] = []
     period = fall_detector.params.check_period
-    next_check = [root.get_time()]
+
+    def after(t: float) -> float:
+        """The first check time after t: the checks sit on multiples of the period, so a run
+        started from a snapshot checks at the same instants as the run from t = 0."""
+        return (math.floor(t / period + 1e-6) + 1) * period - 1e-9
+
+    t0 = root.get_time()
+    k0 = math.ceil(t0 / period - 1e-6)
+    next_check = [k0 * period - 1e-9]  # the first multiple of the period at or after t0
 
     def monitor(root_context):
         t = root_context.get_time()
         if t < next_check[0]:
             return EventStatus.Succeeded()
-        next_check[0] = t + period - 1e-9
+        next_check[0] = after(t)
         reason = fall_detector.reason(fd_context)
         if reason is not None and fall_detector.params.enabled:
             reasons.append(reason)

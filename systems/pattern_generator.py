@@ -94,10 +94,11 @@ class PatternGeneratorParams:
     # when connected) at the start of the following DSP, if it missed the plan by more than
     # measured_landing_threshold; False: the plan is kept
     measured_landings: bool = True
-    # m, a landing closer to its plan than this keeps the plan: a few mm are the joint PD's
-    # compliance, which the stance leg takes back when loaded (measured: landings within
-    # 3.6 mm of F_des this way, 5-10 mm when every landing is re-based on the measured one)
-    measured_landing_threshold: float = 0.015
+    # m, a landing closer to its plan than this keeps the plan; 0: every landing is re-based
+    # on the measured foot, so each support foot stands where its plan is (a kept miss leaves
+    # the support foot off its plan and the ZMP controller's admittance grows it from step
+    # to step: docs/decisions.md, "Measured landings")
+    measured_landing_threshold: float = 0.0
     # True: a landing is measured only once its foot has carried more than
     # early_touchdown_force for early_touchdown_hold (input foot_normal_forces, when
     # connected); False: from the start of the DSP, also while the foot is still in the air

@@ -245,7 +245,7 @@ def _gait(ssp: bool, left_support: bool = True, k: int = 1):
 def test_desired_acceleration_is_the_swing_legs_second_difference():
     """A quadratic q(t) = q0 + c t^2 on the swing leg gives 2 c there after 2 m ticks; a
     half-rate ripple cancels; the support leg and a DSP give 0."""
-    from systems.joint_pd import DesiredAcceleration
+    from systems.desired_acceleration import DesiredAcceleration
 
     n, dt, m = 4, 0.002, 4
     sys = DesiredAcceleration(n=n, left_leg=[0, 1], right_leg=[2, 3], period=dt, span=m)

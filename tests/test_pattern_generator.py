@@ -240,9 +240,19 @@ def test_a_missed_landing_replaces_the_plan_and_rebases_later_footholds(core):
     # not connected: the plan is kept
     kept = core.update(st, t)
     np.testing.assert_allclose(kept.schedule.landing_pos[4], planned)
-    # a landing within measured_landing_threshold (1.5 cm) of the plan keeps the plan
-    near = core.update(st, t, measured_feet=[*left, *(planned + [0.01, 0.0])])
-    np.testing.assert_allclose(near.schedule.landing_pos[4], planned)
+    # the default threshold 0 re-bases every landing, a 1 cm miss too ...
+    near_foot = planned + [0.01, 0.0]
+    near = core.update(st, t, measured_feet=[*left, *near_foot])
+    np.testing.assert_allclose(near.schedule.landing_pos[4], near_foot)
+    # ... and with measured_landing_threshold 1.5 cm a 1 cm miss keeps the plan
+    tolerant = WalkingPattern(
+        gait=GaitParams(),
+        com_height=ZC,
+        params=PatternGeneratorParams(measured_landing_threshold=0.015),
+    )
+    st15, t15 = _walk_into_the_dsp_after_ssp5(tolerant)
+    kept15 = tolerant.update(st15, t15, measured_feet=[*left, *near_foot])
+    np.testing.assert_allclose(kept15.schedule.landing_pos[4], planned)
     with pytest.raises(ValueError, match="measured_foot_positions"):
         core.update(st, t, measured_feet=[np.nan, 0.0, 0.0, 0.0])
 

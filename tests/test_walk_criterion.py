@@ -85,35 +85,19 @@ def test_the_criterion_fails_a_push_the_robot_cannot_take(caplog):
 
 
 # measured after the tuning rule (scripts/tune_methods.py), with [24]'s b_nom from the walking
-# pattern and landings measured once the foot is down, at the 2 ms default: methods 2 and 3 pass
-# the full criterion (17.9 and 23.6 mm, 12/12 pushes); method 4 walks the 14 steps but lands
-# 30.7 mm off F_des: eq. (3) holds the ZMP on F0 while its ZMP-MPC moves it, so its F_des
-# moves late; the pelvis pitches with the swing leg and carries the foot off its command; and
-# misses under the 15 mm measured-landing threshold ratchet through the ZMP controller's
-# admittance (docs/decisions.md, "Method 4's horizon and footstep weight")
-LANDS_LATE = {
-    "zmp_mpc_stepping": "F_des moves up to 37 mm in the last 0.3 s and kept misses ratchet, "
-    "at w_f = 100: 30.7 mm",
-}
-WHOLE_BODY = [
-    pytest.param(m, marks=pytest.mark.xfail(strict=True, reason=LANDS_LATE[m]))
-    if m in LANDS_LATE
-    else m
-    for m in COMPARED
-]
-
-
+# pattern, the swing leg's inertial feed-forward and every landing re-based on the measured
+# foot, at the 2 ms default: every compared method passes the full criterion (docs/decisions.md,
+# "Swing-leg inertial feed-forward"); without those two, method 4 lands 30.7 mm off F_des
+# ("Method 4's horizon and footstep weight")
 @pytest.mark.slow
-@pytest.mark.parametrize("method", WHOLE_BODY)
+@pytest.mark.parametrize("method", COMPARED)
 def test_every_compared_method_walks_on_the_whole_body(method, full_run, caplog):
-    """Short form (CI): the proposed method only, 9 steps without push (survived, every
-    landing within 25 mm) and 5 N s from behind; CPSTEP_FULL=1: every compared method, the
-    14-step walk and all 12 directions. Minutes per method."""
+    """Short form (CI): 9 steps without push (survived, every landing within 25 mm) and
+    5 N s from behind; CPSTEP_FULL=1: the 14-step walk and all 12 directions. About half a
+    minute per method in the short form, minutes in the full one."""
     from diagrams.walking_scenario import load_walking_scenario
     from sweeps.wholebody import WholeBodyBackend
 
-    if not full_run and method != "proposed":
-        pytest.skip("the baselines' whole-body walks run with CPSTEP_FULL=1")
     caplog.set_level(logging.ERROR, logger="systems")
     scenario = load_walking_scenario("examples/scenarios/walk_in_place.yaml")
     criterion = (

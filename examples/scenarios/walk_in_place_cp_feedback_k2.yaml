@@ -1,6 +1,6 @@
 # Walk in place with comparison method 3 (instantaneous CP feedback [15] + stepping [24]) at
-# a CP-feedback gain K = 2.0 on both axes instead of the default 2.2 (the tuning rule's,
-# docs/decisions.md "One tuning rule"; published 1.4 / 1.3): the CP error decays at
+# a CP-feedback gain K = 2.0 on both axes instead of the published 1.4 / 1.3 (the default,
+# kept by the tuning rule: docs/decisions.md "One tuning rule"): the CP error decays at
 # k = w (K - 1) = 3.3 1/s. Not used by any figure of the comparison:
 #   python examples/walk_in_place.py --scenario examples/scenarios/walk_in_place_cp_feedback_k2.yaml \
 #       --method cp_feedback_khadiv
@@ -8,8 +8,8 @@
 name: walk_in_place_k2           # outputs walk_in_place_k2_<method>.html, .png, .npz
 method: !CpFeedbackKhadiv {}     # method 3: CP feedback [15] + stepping [24]
 cp_feedback:
-  gain_x: 2.0                  # [-] K_x (default 2.2, published 1.4)
-  gain_y: 2.0                  # [-] K_y (default 2.2, published 1.3)
+  gain_x: 2.0                  # [-] K_x (default: the published 1.4)
+  gain_y: 2.0                  # [-] K_y (default: the published 1.3)
 plant_config:                  # Drake MultibodyPlantConfig
   time_step: 0.002             # [s] plant step = control period: joint PD and chain at 500 Hz
                                # (the paper's 2 kHz: 0.0005; docs/decisions.md#rates)
