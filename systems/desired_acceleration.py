@@ -7,7 +7,7 @@ feed-forward").
 """
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import require_positive
@@ -25,7 +25,7 @@ class DesiredAcceleration(LeafSystem):
     one-tick second difference turns into +-100 rad/s^2); an even m cancels that ripple.
     The legs on the ground are left out: the ankle admittance makes their angles ripple more,
     and their motion is the body's, which the CoM term already feeds forward. Discrete state,
-    updated every ``period``."""
+    updated every ``period`` (an unrestricted update, as the IK's memory)."""
 
     def __init__(self, *, n: int, left_leg, right_leg, period: float, span: int = 4):
         super().__init__()
@@ -40,14 +40,17 @@ class DesiredAcceleration(LeafSystem):
         # -1: left, 0: none), ticks of this swing so far]
         self._h = 2 * self._m * self._n
         self._xd = self.DeclareDiscreteState(self._h + self._n + 2)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+        # unrestricted, as the IK's memory store: computed from the context before any update
+        # of this instant, so it reads the q_des the plant steps with (a discrete update would
+        # see the IK's stored memory and make it solve a second time per tick)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._update)
         self.DeclareVectorOutputPort("acceleration", self._n, self._calc, {self.xd_ticket()})
 
     def _calc(self, context, output):
         x = context.get_discrete_state(self._xd).get_value()
         output.SetFromVector(x[self._h : self._h + self._n])
 
-    def _update(self, context, discrete_state):
+    def _update(self, context, state) -> EventStatus:
         n, m, h = self._n, self._m, self._h
         x = context.get_discrete_state(self._xd).get_value()
         q = self.get_input_port(0).Eval(context)[:n]
@@ -64,6 +67,7 @@ class DesiredAcceleration(LeafSystem):
                 q_m = x[(m - 1) * n : m * n]  # q(k-m)
                 q_2m = x[(2 * m - 1) * n : 2 * m * n]  # q(k-2m)
                 a[legs] = (q[legs] - 2.0 * q_m[legs] + q_2m[legs]) / (m * self._dt) ** 2
-        discrete_state.get_mutable_vector(self._xd).SetFromVector(
+        state.get_mutable_discrete_state(self._xd).SetFromVector(
             np.concatenate([history, a, [side, ticks]])
         )
+        return EventStatus.Succeeded()

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 import models
@@ -249,7 +250,8 @@ def test_desired_acceleration_is_the_swing_legs_second_difference():
 
     n, dt, m = 4, 0.002, 4
     sys = DesiredAcceleration(n=n, left_leg=[0, 1], right_leg=[2, 3], period=dt, span=m)
-    context = sys.CreateDefaultContext()
+    simulator = Simulator(sys)  # the update is periodic (every dt from t = 0)
+    context = simulator.get_mutable_context()
     c = np.array([1.0, -2.0, 3.0, 4.0])  # [rad/s^2] / 2
     out = []
     for k in range(3 * m):
@@ -258,11 +260,10 @@ def test_desired_acceleration_is_the_swing_legs_second_difference():
         q = 0.1 + c * t * t + ripple
         sys.get_input_port(0).FixValue(context, np.concatenate([q, np.zeros(n)]))
         sys.get_input_port(1).FixValue(context, _gait(True, left_support=True))
-        state = sys.EvalUniquePeriodicDiscreteUpdate(context)
-        context.SetDiscreteState(state)
+        simulator.AdvanceTo(t + 0.5 * dt)  # the update at t reads these inputs
         out.append(sys.get_output_port(0).Eval(context).copy())
     np.testing.assert_allclose(out[2 * m - 1], 0.0)  # not yet 2 m ticks of history
     np.testing.assert_allclose(out[-1], [0.0, 0.0, 2 * c[2], 2 * c[3]], rtol=1e-6)
     sys.get_input_port(1).FixValue(context, _gait(False))
-    context.SetDiscreteState(sys.EvalUniquePeriodicDiscreteUpdate(context))
+    simulator.AdvanceTo(3 * m * dt + 0.5 * dt)
     np.testing.assert_allclose(sys.get_output_port(0).Eval(context), 0.0)  # DSP
