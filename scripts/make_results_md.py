@@ -63,6 +63,9 @@ WHOLEBODY_COMMAND = (
     "--scenario examples/scenarios/push_recovery.yaml --setting full"
 )
 LIPM_COMMAND = ".venv/bin/python examples/disturbance_polygon.py --setting full"
+# fingerprint -> commit of the whole-body quick-setting sweeps (the walking defaults with the
+# swing leg's inertial feed-forward, every landing re-based, method 3 at the published K)
+WHOLEBODY_QUICK_SOURCES = {"891db46b2a82e600": "7b98133"}
 WHOLEBODY_QUICK_COMMAND = (
     ".venv/bin/python examples/disturbance_polygon.py --backend wholebody "
     "--scenario examples/scenarios/push_recovery.yaml --setting quick"
@@ -434,7 +437,48 @@ def quick_sections(results_dir: Path, prefix: str, title: str, command: str) -> 
     committed paper grid's polygons through the same 4 directions (the earlier code's)."""
     sweeps = committed(results_dir, f"{prefix}*.csv")
     full3, quick3 = fig3b_grid(sweeps, prefix), fig3b_grid(sweeps, prefix, "quick")
+    quick4, full4 = sweeps.get(f"{prefix}4b_quick"), sweeps.get(f"{prefix}4b_full")
     out = []
+    quick = list(quick3.values()) + ([quick4] if quick4 is not None else [])
+    fingerprints = sorted({f for sweep in quick for f in sweep.fingerprints})
+    if fingerprints:
+        named = [
+            f"commit {WHOLEBODY_QUICK_SOURCES[f]} (code fingerprint {f})"
+            if f in WHOLEBODY_QUICK_SOURCES
+            else f"code fingerprint {f}"
+            for f in fingerprints
+        ]
+        out += [
+            f"## {title}: where the trials come from",
+            "",
+            "The quick-setting trials come from " + " and ".join(named) + ": the walking "
+            "defaults of that code (the swing leg's inertial feed-forward, every landing "
+            "re-based on the measured foot, method 3 at the published K = 1.4 / 1.3, dF_1 free "
+            "in the frozen window, the CP form of the CP-MPC, 2 ms), on which every compared "
+            "method passes the [walk criterion](decisions.md#walk-criterion). The quick "
+            "setting has 4 directions and a 10 N s bisection, so its areas are not the paper "
+            "grid's.",
+            "",
+        ]
+    if quick3 or quick4 is not None:
+        out += findings(quick3, quick4, "on the whole body in the quick setting")
+        missing = [
+            f"{command} --cases {c} --out results/{prefix}3b_quick_{c}"
+            for c, _ in FIG3B_CASES
+            if c not in quick3
+        ]
+        if quick4 is None:
+            missing.append(f"{command} --figure 4b --out results/{prefix}4b_quick")
+        if missing:
+            out += [
+                "Not swept yet on this code (20-30 min each on 2 cores; method 4's trials are "
+                "the slowest); these commands run them and write the CSVs this script reads:",
+                "",
+                "```bash",
+                *missing,
+                "```",
+                "",
+            ]
     if quick3:
         first = next(iter(quick3.values()))
         previous = {}
@@ -443,16 +487,13 @@ def quick_sections(results_dir: Path, prefix: str, title: str, command: str) -> 
                 area = restricted_area(grid, m, c, first.directions)
                 if area is not None:
                     previous.setdefault(m, {})[c] = area
-        out += fig3b_section(
-            f"{title}: Fig. 3(b), the quick setting", quick3, command, previous=previous or None
-        )
+        out += fig3b_section(f"{title}: Fig. 3(b)", quick3, command, previous=previous or None)
         out += [
             '"Earlier code": the committed paper grid (above) through its vertices at the same '
             f"{len(first.directions)} directions, i.e. the quadrilateral of the 12-direction "
             "polygon; its vertices are bisected to 1 N s, these to 10 N s.",
             "",
         ]
-    quick4, full4 = sweeps.get(f"{prefix}4b_quick"), sweeps.get(f"{prefix}4b_full")
     if quick4 is not None:
         previous = None
         if full4 is not None:
@@ -462,9 +503,7 @@ def quick_sections(results_dir: Path, prefix: str, title: str, command: str) -> 
                 on = restricted_area(full4, "proposed_dsp", c, quick4.directions)
                 if off is not None and on is not None:
                     previous[full4.t_dsp[c]] = (off, on)
-        out += fig4b_section(
-            f"{title}: Fig. 4(b), the quick setting", quick4, command, previous=previous
-        )
+        out += fig4b_section(f"{title}: Fig. 4(b)", quick4, command, previous=previous)
     return out
 
 
@@ -472,9 +511,10 @@ def joined(items: list[str]) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
-def lipm_findings(grid3: dict, fig4b: Sweep | None) -> list[str]:
-    """Which of the paper's Sec. VI-B claims the committed LIPM grids reproduce, one
-    sentence per claim, in plain words computed from the areas."""
+def findings(grid3: dict, fig4b: Sweep | None, where: str = "on the LIPM") -> list[str]:
+    """Which of the paper's Sec. VI-B claims the committed grids reproduce (``where``: on
+    which model and setting), one sentence per claim, in plain words computed from the
+    areas."""
     held, missed = [], []
     cases = [(c, label) for c, label in FIG3B_CASES if c in grid3]
     largest, trails = [], []
@@ -538,7 +578,7 @@ def lipm_findings(grid3: dict, fig4b: Sweep | None) -> list[str]:
                 )
     out = []
     if held:
-        out.append("Reproduced on the LIPM: " + "; ".join(held) + ".")
+        out.append(f"Reproduced {where}: " + "; ".join(held) + ".")
     if missed:
         out.append("Not reproduced: " + "; ".join(missed) + ".")
     return [" ".join(out), ""] if out else []
@@ -653,7 +693,7 @@ def lipm_sections(results_dir: Path) -> list[str]:
         'Beside each of their figures stand the paper\'s and, as "earlier code", the areas '
         f"of the same grids on {PREVIOUS_LIPM_SOURCE}.",
         "",
-        *lipm_findings(grid3, fig4b),
+        *findings(grid3, fig4b),
     ]
     if commands:
         out += [
@@ -697,7 +737,7 @@ def render(results_dir: Path = RESULTS) -> str:
     ]
     out += backend_sections(results_dir, "dp_wholebody_", "Whole body", WHOLEBODY_COMMAND)
     out += quick_sections(
-        results_dir, "dp_wholebody_", "Whole body, current code", WHOLEBODY_QUICK_COMMAND
+        results_dir, "dp_wholebody_", "Whole body, quick setting", WHOLEBODY_QUICK_COMMAND
     )
     out += lipm_sections(results_dir)
     return "\n".join(out).rstrip() + "\n"

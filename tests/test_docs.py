@@ -62,6 +62,22 @@ def test_results_script_replays_a_sweep_to_its_polygons(tmp_path):
     assert f"| proposed | {area:.0f} |" in text
 
 
+def test_results_script_puts_a_quick_sweep_beside_the_full_grids_quadrilateral(tmp_path):
+    """A whole-body quick sweep's areas stand beside the paper grid's polygon through the same
+    4 directions (here the same synthetic sweep, so both columns agree)."""
+    _, quick = synthetic_sweep(tmp_path, "dp_wholebody_3b_quick_p70")
+    full_csv, _ = synthetic_sweep(tmp_path, "dp_wholebody_3b_full_p70")
+    full = results_md.read_sweep(full_csv)
+    area = quick.areas()[("proposed", "p70")]
+    square = results_md.restricted_area(full, "proposed", "p70", (0.0, 90.0, 180.0, 270.0))
+    assert square == pytest.approx(area)
+    assert results_md.restricted_area(full, "proposed", "p70", (0.0, 45.0)) is None
+    text = results_md.render(tmp_path)
+    assert "## Whole body, quick setting: Fig. 3(b)" in text
+    assert f"| proposed | {area:.0f} | {square:.0f} |" in text
+    assert "--cases p50 --out results/dp_wholebody_3b_quick_p50" in text  # not swept yet
+
+
 def test_results_script_refuses_a_sweep_that_does_not_match_its_polygons(tmp_path):
     csv_path, _ = synthetic_sweep(tmp_path, "dp_lipm_3b_full_p70")
     polygons = tmp_path / "dp_lipm_3b_full_p70_polygons.csv"
