@@ -58,7 +58,7 @@ from diagrams.tocabi_station import TocabiStation, make_tocabi_station
 from diagrams.walking_scenario import WalkingScenario
 from systems.capture_point import cp_distance_outside
 from systems.com_trajectory import ComTrajectory
-from systems.desired_acceleration import DesiredAcceleration
+from systems.desired_acceleration import DesiredAcceleration, span_ticks
 from systems.fall_detector import SimulationOutcome, simulate_until_fall
 from systems.gait_phase import GAIT_PHASE_SIZE, REFERENCE_LANDING
 from systems.meshcat_recording import MarkerRecorder, start_recording
@@ -280,6 +280,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
                 left_leg=[names.index(j) for j in spec.left_leg_joints],
                 right_leg=[names.index(j) for j in spec.right_leg_joints],
                 period=dt,
+                span=span_ticks(s.joint_pd.joint_acceleration_span, dt),
             ),
         )
         c(ik.GetOutputPort("desired_state"), qdd.GetInputPort("desired_state"))

@@ -13,6 +13,11 @@ from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
 from systems.validation import require_positive
 
 
+def span_ticks(span: float, period: float) -> int:
+    """The even number of ``period`` ticks nearest to ``span`` [s] (at least 2)."""
+    return max(2, 2 * round(span / (2.0 * period)))
+
+
 class DesiredAcceleration(LeafSystem):
     """Finite-difference accelerations of the swing leg's desired joint angles.
 

@@ -97,13 +97,19 @@ class JointPdParams:
     # walking: also compensate the inertial force of the LIPM CoM acceleration (the diagram
     # feeds the CoM trajectory's omega^2 (c_des - P_0) to the input com_acceleration) [bool]
     inertial_feedforward: bool = True
-    # walking: also the inertial torques of the desired joint accelerations (the finite
-    # difference of the IK's desired joint velocities, input joint_accelerations), so that
-    # the legs' own accelerations (the swing leg's lift) are fed forward too [bool]
+    # walking: also the inertial torques of the desired joint accelerations (the second
+    # difference of the IK's q_des, input joint_accelerations), so that the legs' own
+    # accelerations (the swing leg's lift) are fed forward too [bool]
     joint_acceleration_feedforward: bool = True
+    # s, span of that second difference: a whole, even number of control periods nearest to
+    # it (4 at 2 ms, 16 at 0.5 ms), so the acceleration is the same at every rate
+    joint_acceleration_span: float = 0.008
 
     def validate(self, prefix: str = "joint_pd", joint_names: Sequence[str] | None = None):
         require_choice(f"{prefix}.gravity_compensation", self.gravity_compensation, GRAVITY_MODES)
+        require_positive(
+            f"{prefix}.joint_acceleration_span", self.joint_acceleration_span, unit="s"
+        )
         for group, gain in self.group_gains.items():
             require_choice(f"{prefix}.group_gains key", group, JOINT_GROUPS)
             gain.validate(f"{prefix}.group_gains[{group!r}]")

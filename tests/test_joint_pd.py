@@ -267,3 +267,12 @@ def test_desired_acceleration_is_the_swing_legs_second_difference():
     sys.get_input_port(1).FixValue(context, _gait(False))
     simulator.AdvanceTo(3 * m * dt + 0.5 * dt)
     np.testing.assert_allclose(sys.get_output_port(0).Eval(context), 0.0)  # DSP
+
+
+def test_the_acceleration_span_is_the_same_time_at_every_rate():
+    from systems.desired_acceleration import span_ticks
+
+    # 8 ms: 4 ticks at 2 ms, 8 at 1 ms, 16 at 0.5 ms; always even (the IK's half-rate ripple
+    # cancels) and at least 2
+    assert [span_ticks(0.008, dt) for dt in (0.002, 0.001, 0.0005)] == [4, 8, 16]
+    assert span_ticks(0.006, 0.002) == 4 and span_ticks(0.001, 0.002) == 2

@@ -50,6 +50,7 @@ BAD = [
     ("pushes: [{magnitude: 5, direction_deg: .inf, start_time: 1}]", "direction_deg"),
     ("joint_pd: {joint_gains: {L_Knee_Joint: {kp: -100, kd: 5}}}", r"L_Knee_Joint'\].kp"),
     ("joint_pd: {group_gains: {legs: {kp: 100, kd: -5}}}", r"'legs'\].kd"),
+    ("joint_pd: {joint_acceleration_span: 0.0}", r"joint_pd.joint_acceleration_span = 0 s"),
     ("joint_pd: {joint_gains: {L_Kne_Joint: {kp: 1, kd: 1}}}", "L_Kne_Joint.*unknown joint"),
     ("plant_config: {discrete_contact_approximation: tamsi}", "discrete_contact_approximation"),
     ("plant_config: {time_step: abc}", "time_step = 'abc': must be a number"),
