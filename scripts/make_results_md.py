@@ -64,8 +64,9 @@ WHOLEBODY_COMMAND = (
 )
 LIPM_COMMAND = ".venv/bin/python examples/disturbance_polygon.py --setting full"
 # fingerprint -> commit of the whole-body quick-setting sweeps (the walking defaults with the
-# swing leg's inertial feed-forward, every landing re-based, method 3 at the published K)
-WHOLEBODY_QUICK_SOURCES = {"891db46b2a82e600": "7b98133"}
+# swing leg's inertial feed-forward, every landing re-based, method 3 at the published K; the
+# two commits differ only in the acceleration span at rates other than 2 ms)
+WHOLEBODY_QUICK_SOURCES = {"891db46b2a82e600": "7b98133", "cffc97784de6a2ac": "a3e29dd"}
 WHOLEBODY_QUICK_COMMAND = (
     ".venv/bin/python examples/disturbance_polygon.py --backend wholebody "
     "--scenario examples/scenarios/push_recovery.yaml --setting quick"
@@ -448,10 +449,15 @@ def quick_sections(results_dir: Path, prefix: str, title: str, command: str) -> 
             else f"code fingerprint {f}"
             for f in fingerprints
         ]
+        same = (
+            " (at 2 ms the two compute the same values: the main job's npz is bit-identical)"
+            if len(named) > 1
+            else ""
+        )
         out += [
             f"## {title}: where the trials come from",
             "",
-            "The quick-setting trials come from " + " and ".join(named) + ": the walking "
+            "The quick-setting trials come from " + " and ".join(named) + same + ": the walking "
             "defaults of that code (the swing leg's inertial feed-forward, every landing "
             "re-based on the measured foot, method 3 at the published K = 1.4 / 1.3, dF_1 free "
             "in the frozen window, the CP form of the CP-MPC, 2 ms), on which every compared "
