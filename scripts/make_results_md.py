@@ -391,14 +391,13 @@ def committed(results_dir: Path, pattern: str) -> dict:
 
 
 def backend_sections(
-    results_dir: Path,
+    sweeps: dict,
     prefix: str,
     title: str,
     command: str,
     previous_3b: dict | None = None,
     previous_4b: dict | None = None,
 ) -> list[str]:
-    sweeps = committed(results_dir, f"{prefix}*.csv")
     out = []
     grid3 = fig3b_grid(sweeps, prefix)
     if grid3:
@@ -433,10 +432,24 @@ def restricted_area(sweep: Sweep, method: str, case: str, directions) -> float |
     return polygon_area(tuple(directions), radii)
 
 
-def quick_sections(results_dir: Path, prefix: str, title: str, command: str) -> list[str]:
+def missing_commands(
+    command: str, prefix: str, setting: str, grid3: dict, fig4b: Sweep | None
+) -> list[str]:
+    """The commands that sweep the cases of a setting (full or quick) not committed."""
+    out = [
+        f"{command} --cases {c} --out results/{prefix}3b_{setting}_{c}"
+        for c, _ in FIG3B_CASES
+        if c not in grid3
+    ]
+    if fig4b is None:
+        out.append(f"{command} --figure 4b --out results/{prefix}4b_{setting}")
+    return out
+
+
+def quick_sections(sweeps: dict, prefix: str, title: str, command: str) -> list[str]:
     """The quick-setting sweeps (4 directions, 10 N s) of the current code, beside the
-    committed paper grid's polygons through the same 4 directions (the earlier code's)."""
-    sweeps = committed(results_dir, f"{prefix}*.csv")
+    committed paper grid's polygons through the same 4 directions (the earlier code's);
+    ``sweeps``: {stem: Sweep} of the backend's committed CSVs."""
     full3, quick3 = fig3b_grid(sweeps, prefix), fig3b_grid(sweeps, prefix, "quick")
     quick4, full4 = sweeps.get(f"{prefix}4b_quick"), sweeps.get(f"{prefix}4b_full")
     out = []
@@ -468,13 +481,7 @@ def quick_sections(results_dir: Path, prefix: str, title: str, command: str) -> 
         ]
     if quick3 or quick4 is not None:
         out += findings(quick3, quick4, "on the whole body in the quick setting")
-        missing = [
-            f"{command} --cases {c} --out results/{prefix}3b_quick_{c}"
-            for c, _ in FIG3B_CASES
-            if c not in quick3
-        ]
-        if quick4 is None:
-            missing.append(f"{command} --figure 4b --out results/{prefix}4b_quick")
+        missing = missing_commands(command, prefix, "quick", quick3, quick4)
         if missing:
             out += [
                 "Not swept yet on this code (20-30 min each on 2 cores; method 4's trials are "
@@ -655,13 +662,7 @@ def lipm_sections(results_dir: Path) -> list[str]:
     sweeps = committed(results_dir, f"{prefix}*.csv")
     grid3 = fig3b_grid(sweeps, prefix)
     fig4b = sweeps.get(f"{prefix}4b_full")
-    commands = [
-        f"{LIPM_COMMAND} --cases {c} --out results/{prefix}3b_full_{c}"
-        for c, _ in FIG3B_CASES
-        if c not in grid3
-    ]
-    if fig4b is None:
-        commands.append(f"{LIPM_COMMAND} --figure 4b --out results/{prefix}4b_full")
+    commands = missing_commands(LIPM_COMMAND, prefix, "full", grid3, fig4b)
     out = ["## LIPM", ""]
     if not sweeps:
         return out + [
@@ -713,7 +714,7 @@ def lipm_sections(results_dir: Path) -> list[str]:
         ]
         out += earlier_only(grid3, fig4b)
     return out + backend_sections(
-        results_dir,
+        sweeps,
         prefix,
         "LIPM",
         LIPM_COMMAND,
@@ -741,9 +742,10 @@ def render(results_dir: Path = RESULTS) -> str:
         "the trials again (hours on 2 cores) instead of replaying them.",
         "",
     ]
-    out += backend_sections(results_dir, "dp_wholebody_", "Whole body", WHOLEBODY_COMMAND)
+    wholebody = committed(results_dir, "dp_wholebody_*.csv")
+    out += backend_sections(wholebody, "dp_wholebody_", "Whole body", WHOLEBODY_COMMAND)
     out += quick_sections(
-        results_dir, "dp_wholebody_", "Whole body, quick setting", WHOLEBODY_QUICK_COMMAND
+        wholebody, "dp_wholebody_", "Whole body, quick setting", WHOLEBODY_QUICK_COMMAND
     )
     out += lipm_sections(results_dir)
     return "\n".join(out).rstrip() + "\n"
