@@ -238,6 +238,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     for dst in (swing, zmp):
         c(gen.GetOutputPort("gait_phase"), dst.GetInputPort("gait_phase"))
     c(gen.GetOutputPort("foot_positions"), swing.GetInputPort("foot_positions"))
+    c(est.GetOutputPort("foot_yaws"), swing.GetInputPort("foot_yaws"))
     feet_source = est if s.zmp_controller.foot_points == "measured" else gen
     c(feet_source.GetOutputPort("foot_positions"), zmp.GetInputPort("foot_positions"))
     for dst in (zmp, com):

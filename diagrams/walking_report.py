@@ -11,6 +11,8 @@ the run summary and the plot in the paper's layout (Fig. 3(a) / 4(a)).
 - :func:`push_report_lines`, :func:`scaler_report_line`: the printed lines of a push run
   (landings and dF_1 in x and y; eq. (8)'s window error |F^opt - F_fix|, s and the DSP times).
 - :func:`summarise`: pelvis height and tilt ranges, the largest landing errors, DSP times.
+- :func:`walk_end`: where the walk ended (the middle of the feet and their mean yaw, measured)
+  against the footstep planner's plan.
 - :func:`plot_paper_layout`: the paper's Fig. 3(a)/4(a) rows with x (the paper's) and y side
   by side: (1) reference ZMP, desired ZMP P_0, dF_1 and CP error; (2) F^opt and F_fix with the
   frozen windows; (3) foot trajectories (reference and measured) with the optimised step time
@@ -227,6 +229,26 @@ def summarise(log: dict, feet: dict | None = None) -> dict:
         "max_dsp_scale": float(log["dsp_scale"].max()),
         "min_dsp_time": float(log["dsp_time"].min()),
         "push": push_window(log),
+    }
+
+
+def walk_end(log: dict, schedule, feet: dict | None = None) -> dict:
+    """The end of the walk against the plan ``schedule`` (a ``GaitSchedule``): the measured
+    middle of the feet (x, y [m]) and their mean yaw [rad] at the last sample, the planned
+    middle after the last step (``feet_middle_final``) and yaw (0: the planner does not
+    turn), and the distance between the two positions [m]."""
+    if feet is None:
+        feet = measured_feet(log)
+    position = 0.5 * (feet["left"][-1, :2] + feet["right"][-1, :2])
+    yaw = float(0.5 * (feet["left"][-1, 5] + feet["right"][-1, 5]))
+    planned = np.asarray(schedule.feet_middle_final(), dtype=float)
+    return {
+        "position": position,
+        "planned_position": planned,
+        "position_error": float(np.linalg.norm(position - planned)),
+        "yaw": yaw,
+        "planned_yaw": 0.0,
+        "yaw_error": abs(yaw),
     }
 
 

@@ -74,6 +74,7 @@ MEANING = {
     "contact": "left, right: 1 if the normal force exceeds the threshold, else 0",
     "normal_forces": "left, right contact normal force f_z [N]",
     "state_estimator.foot_positions": "measured sole points, " + FEET_XY,
+    "state_estimator.foot_yaws": "measured foot yaw, left, right [rad]",
     # pattern generator (systems/pattern_generator.py)
     "step_update": "F_des x, y [m], T_ssp_des [s] (frozen in the last t_freeze of the SSP)",
     "dsp_time": "T_dsp^opt of the DSP after the current SSP [s]",
@@ -107,6 +108,8 @@ MEANING = {
     "dsp_scale": "s = 1 - T_dsp^opt / T_dsp [-]",
     # swing foot, ZMP controller, desired CoM
     "swing_foot.foot_positions": "footholds the feet on the ground follow, " + FEET_XY,
+    "swing_foot.foot_yaws": "measured foot yaw, left, right [rad] (the stance foot's yaw"
+    " target at the start of an SSP, with follow_measured_yaw)",
     "left_foot_pose": "x, y, z [m], yaw [rad] of the left sole point, world",
     "right_foot_pose": "x, y, z [m], yaw [rad] of the right sole point, world",
     "left_foot_velocity": "x_dot, y_dot, z_dot [m/s]",

@@ -11,6 +11,12 @@ pattern generator passes it on in ``gait_phase`` (systems/gait_phase.py).
 The swing foot of SSP k lands at the body path point d_k = v (t_ssp + t_dsp) k plus its lateral
 offset (+-foot_y); the last step lands beside the support foot. With the default v = 0 this is
 the paper's walk in place (14 steps, 0.6 s SSP + 0.3 s DSP, feet at y = +-0.1225 m).
+
+TOCABI's limits bound the target velocity (``validate``): a landing is at most
+``max_step_length`` ahead of or behind its support foot, and its lateral distance from it,
+2 foot_y +- v_y (t_ssp + t_dsp), stays within [``min_foot_spacing``, ``max_foot_spacing``]
+(leg collision, kinematics). A velocity beyond them is an error naming the field and the
+allowed range, never a clipped plan.
 """
 
 from dataclasses import dataclass
@@ -44,6 +50,14 @@ class GaitParams:
     velocity_x: float = 0.0  # target walking velocity forward [m/s] (0 = in place)
     velocity_y: float = 0.0  # target walking velocity to the left [m/s]
     first_support: str = "left"  # support foot of SSP 1: "left" or "right"
+    # TOCABI's limits on the plan (each step moves the body by v (t_ssp + t_dsp)):
+    # largest |x| distance of a landing from the support foot [m] (0.35 m thigh and shank)
+    max_step_length: float = 0.25
+    # lateral ankle-to-ankle distance of a landing from the support foot [m]: at least this
+    # (leg collision: 0.13 m sole width and 0.05 m clearance) ...
+    min_foot_spacing: float = 0.18
+    # ... and at most this (kinematics; published next-foot bound |y| <= 0.33 m)
+    max_foot_spacing: float = 0.33
 
     def validate(self, prefix: str = "gait") -> None:
         require_in_range(f"{prefix}.n_steps", self.n_steps, 1, 1000)
@@ -55,9 +69,25 @@ class GaitParams:
         )
         require_positive(f"{prefix}.t_final", self.t_final, unit="s")
         require_in_range(f"{prefix}.foot_y", self.foot_y, 0.0, 0.5, unit="m", low_open=True)
-        require_in_range(f"{prefix}.velocity_x", self.velocity_x, -0.5, 0.5, unit="m/s")
-        require_in_range(f"{prefix}.velocity_y", self.velocity_y, -0.3, 0.3, unit="m/s")
         require_choice(f"{prefix}.first_support", self.first_support, ["left", "right"])
+        require_in_range(f"{prefix}.max_step_length", self.max_step_length, 0.0, 0.5, unit="m")
+        require_in_range(
+            f"{prefix}.min_foot_spacing", self.min_foot_spacing, 0.0, 2 * self.foot_y, unit="m"
+        )
+        require_in_range(
+            f"{prefix}.max_foot_spacing", self.max_foot_spacing, 2 * self.foot_y, 0.6, unit="m"
+        )
+        period = self.t_ssp + self.t_dsp
+        # |x| of a landing from its support foot is |v_x| period: v_x within +-L / period
+        v_max = self.max_step_length / period
+        require_in_range(f"{prefix}.velocity_x", self.velocity_x, -v_max, v_max, unit="m/s")
+        # the lateral distance alternates 2 foot_y + |v_y| period (the foot on the side of
+        # the motion) and 2 foot_y - |v_y| period (the other one): both within the spacing
+        vy_max = min(
+            self.max_foot_spacing - 2 * self.foot_y, 2 * self.foot_y - self.min_foot_spacing
+        )
+        vy_max /= period
+        require_in_range(f"{prefix}.velocity_y", self.velocity_y, -vy_max, vy_max, unit="m/s")
 
 
 @dataclass

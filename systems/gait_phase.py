@@ -41,6 +41,10 @@ REFERENCE_LANDING = slice(6, 8)
 SUPPORT_SIDE = 8
 GAIT_PHASE_SIZE = 9
 
+# the view of the latest vector read, per class: a tick's blocks all read the same vector, and
+# a view is immutable (frozen, read-only arrays), so one view serves them all
+_LAST_VIEW: dict = {}
+
 
 @dataclass(frozen=True)
 class GaitPhase:
@@ -63,16 +67,22 @@ class GaitPhase:
             v = np.asarray(vector, dtype=float).ravel()
         if v.shape[0] != GAIT_PHASE_SIZE:
             require_length(name, v, GAIT_PHASE_SIZE)
-        flag, index, time_in_phase, ssp_time, f0x, f0y, f1x, f1y, side = values = v.tolist()
+        values = tuple(v.tolist())
+        cached = _LAST_VIEW.get(cls)
+        if cached is not None and cached[0] == values:  # every block reads the same vector
+            return cached[1]
+        flag, index, time_in_phase, ssp_time, f0x, f0y, f1x, f1y, side = values
         if not math.isfinite(sum(values)):
             require_finite(name, v)
+        support_foot, reference_landing = np.array((f0x, f0y)), np.array((f1x, f1y))
+        support_foot.flags.writeable = reference_landing.flags.writeable = False  # shared
         phase = cls(
             is_ssp=flag > 0.5,
             ssp_index=int(round(index)),
             time_in_phase=time_in_phase,
             ssp_time=ssp_time,
-            support_foot=np.array((f0x, f0y)),
-            reference_landing=np.array((f1x, f1y)),
+            support_foot=support_foot,
+            reference_landing=reference_landing,
             support_side=side,
         )
         allowed = (NO_SUPPORT,) if phase.ssp_index < 1 else (LEFT, RIGHT)
@@ -82,6 +92,7 @@ class GaitPhase:
                 f" {phase.ssp_index}: must be "
                 + ("0 before SSP 1" if phase.ssp_index < 1 else "+1 (left) or -1 (right)")
             )
+        _LAST_VIEW[cls] = (values, phase)
         return phase
 
     def to_vector(self) -> np.ndarray:

@@ -20,6 +20,7 @@ ankle along the foot's z axis (the robot's ankle height; the swing-foot and IK r
 point).
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -188,17 +189,20 @@ class StateEstimator:
             p.CalcCenterOfMassTranslationalVelocityInWorld(ctx, *which),
         )
 
-    def ankle_and_sole_points(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    def ankle_and_sole_points(self, *, with_yaw: bool = False):
         """World positions of the foot-link origins (the ankle points) and of the sole points
         (`sole_point_depth` below the ankle along the foot's z axis: the swing-foot and IK
-        reference point), each left then right; one pose evaluation per foot."""
-        ankles, soles = [], []
+        reference point), each left then right; one pose evaluation per foot. With
+        ``with_yaw`` also each foot's yaw [rad] (of its x axis about world z)."""
+        ankles, soles, yaws = [], [], []
         depth = self.sole_point_depth
         for b in self._feet:
             X = self.plant.EvalBodyPoseInWorld(self._ctx, b)
+            R = X.rotation().matrix()
             ankles.append(X.translation())
-            soles.append(X.translation() - depth * X.rotation().matrix()[:, 2])
-        return ankles, soles
+            soles.append(X.translation() - depth * R[:, 2])
+            yaws.append(math.atan2(R[1, 0], R[0, 0]))
+        return (ankles, soles, yaws) if with_yaw else (ankles, soles)
 
     def foot_wrenches(self, contact_results, ankle_points) -> list[np.ndarray]:
         """Each foot's contact wrench (6: torque, force; world axes) about its ankle point.
@@ -250,7 +254,7 @@ class StateEstimator:
         p = self.params
         self.set_state(x)
         c, cdot = self.com()
-        ankles, soles = self.ankle_and_sole_points()
+        ankles, soles, yaws = self.ankle_and_sole_points(with_yaw=True)
         wrenches = self.foot_wrenches(contact_results, ankles)
         h, f_min = p.ground_height, p.min_cop_normal_force
         cops = []
@@ -266,6 +270,7 @@ class StateEstimator:
             "com": c,
             "com_velocity": cdot,
             "foot_positions": np.concatenate([soles[0][:2], soles[1][:2]]),
+            "foot_yaws": np.array(yaws),
             "capture_point": capture_point(c[:2], cdot[:2], self.omega),
             "left_foot_wrench": wrenches[0],
             "right_foot_wrench": wrenches[1],
@@ -289,6 +294,7 @@ OUTPUT_SIZES = {
     "contact": 2,
     "normal_forces": 2,
     "foot_positions": 4,
+    "foot_yaws": 2,
 }
 
 
@@ -303,7 +309,7 @@ class StateEstimatorSystem(LeafSystem):
     `min_cop_normal_force` reports its ankle's ground projection), `zmp` (2; the CoM ground
     projection when airborne), `contact` (2: left, right, 1.0 if normal force > threshold),
     `normal_forces` (2: left, right contact normal force f_z [N]), `foot_positions` (4: left
-    x, y, right x, y of the sole points, measured).
+    x, y, right x, y of the sole points, measured), `foot_yaws` (2: left, right foot yaw [rad]).
     All outputs come from one cache entry (computed once per state and contact results).
     Constructor arguments as `StateEstimator`'s.
     """

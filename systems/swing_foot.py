@@ -33,7 +33,13 @@ T_ssp^opt from the stepping controller, eq. (7), changing during the swing.
   the foot lands at T_ssp with zero vertical velocity. If that quadratic would not be
   monotone (T_ssp lengthened a lot late in the swing), s is re-timed linearly instead
   (z continuous, zdot jumps). Either way s stays in [0, 1], so z >= stance_z.
-- orientation: flat (roll = pitch = 0), yaw held at `foot_yaw`.
+- orientation: flat (roll = pitch = 0), yaw held at `foot_yaw`. With `follow_measured_yaw`
+  (input `foot_yaws`, the measured yaw of each sole) the stance foot's yaw target becomes its
+  measured yaw when an SSP begins (after the DSP, the foot has settled), and the swing foot
+  turns from the yaw it lifted off with to `foot_yaw` along the height phase: a stance foot
+  that slipped in yaw is then targeted where it really is, so the IK's joint angles put the
+  swing foot at `foot_yaw` in the world and the slip does not carry over from step to step.
+  (Following the measured yaw all the time would also follow a foot twisting at touchdown.)
 - landing: when the SSP ends (gait_phase turns to DSP) the swing foot is held where it was
   last commanded, on the ground: F_des after a full swing; short of it when the SSP ended
   early (the pattern generator ends it on an early touchdown), so the target does not jump.
@@ -53,7 +59,8 @@ Ports of `SwingFootTrajectory`:
 - inputs: `gait_phase` (systems/gait_phase.py), `step_update` (3: F_des x, y, T_ssp_des;
   optional), `foot_positions` (4: left x, y, right x, y; optional: on the first call the held
   foot positions, else the constructor's `initial_left_xy`/`initial_right_xy`; later the
-  footholds that the feet on the ground follow).
+  footholds that the feet on the ground follow), `foot_yaws` (2: left, right measured sole
+  yaw [rad]; optional, read with `follow_measured_yaw`).
 - outputs: `left_foot_pose`, `right_foot_pose` (4: x, y, z, yaw; the desired position of the
   foot reference point and the yaw, world frame; roll = pitch = 0), `left_foot_velocity`,
   `right_foot_velocity` (3: xdot, ydot, zdot), `left_foot_acceleration`,
@@ -101,6 +108,9 @@ class SwingFootParams:
     horizontal_lead_time: float = 0.0
     stance_z: float = 0.0  # m, z of the foot reference point when the foot is on the ground
     foot_yaw: float = 0.0  # rad, yaw of both feet (held)
+    # True: the stance foot's yaw target is its measured yaw (input foot_yaws) from the start
+    # of each SSP, and the swing foot turns to foot_yaw; False: both stay at foot_yaw
+    follow_measured_yaw: bool = False
     retarget_lock_time: float = 0.02  # s, no re-targeting when less than this is left of the SSP
     retarget_tolerance: float = 1e-9  # m or s, smaller changes of F_des / T_ssp are ignored
     # m/s, a foot on the ground follows the pattern generator's foothold (`foot_positions`,
@@ -149,7 +159,9 @@ class _I:
     S0 = 21  # height phase at T0
     SD0 = 22  # height phase rate ds/dt at T0
     LAST_T = 23  # time in SSP of the last update during the swing
-    SIZE = 24
+    HELD_YAW = slice(24, 26)  # yaw target of the left, right foot on the ground
+    LIFT_YAW = 26  # yaw target of the swing foot at lift-off
+    SIZE = 27
 
 
 def cubic_hermite(p0, v0, p1, v1, t0: float, t1: float, t: float):
@@ -222,17 +234,22 @@ class SwingFootCore:
         p = self.params
         x[_I.HELD_L] = [*self.initial_xy[0], p.stance_z]
         x[_I.HELD_R] = [*self.initial_xy[1], p.stance_z]
+        x[_I.HELD_YAW] = p.foot_yaw
+        x[_I.LIFT_YAW] = p.foot_yaw
         x[_I.T] = 1.0
         return x
 
-    def advance(self, x, gait_phase, target_xy, landing_time, foot_positions=None) -> np.ndarray:
+    def advance(
+        self, x, gait_phase, target_xy, landing_time, foot_positions=None, foot_yaws=None
+    ) -> np.ndarray:
         """New state from state x and the inputs (pure: x is not modified).
 
         gait_phase: the ``gait_phase`` vector (systems/gait_phase.py); target_xy: F_des (2);
         landing_time: T_ssp in force; foot_positions (4) initialise the held feet on the first
         call, if given, and later a foot on the ground moves towards its foot_positions entry
         at no more than foothold_follow_speed (a landing the pattern generator replaced by the
-        measured one).
+        measured one); foot_yaws (2: left, right measured yaw [rad]) give the stance foot's
+        yaw target at the start of an SSP with ``follow_measured_yaw``.
         """
         p = self.params
         x = np.array(x, dtype=float)
@@ -265,6 +282,7 @@ class SwingFootCore:
                 o = 10 if x[_I.RIGHT] > 0.5 else 0
                 xy = self.evaluate(x, x[_I.LAST_T])[o : o + 2]
             x[held] = [xy[0], xy[1], p.stance_z]
+            x[_I.HELD_YAW.start + (1 if x[_I.RIGHT] > 0.5 else 0)] = p.foot_yaw
             x[_I.ACTIVE] = 0.0
         if follow:  # feet on the ground move to the generator's footholds, rate-limited
             swing_side = phase.left_support if is_ssp else None  # True: the right foot swings
@@ -287,6 +305,11 @@ class SwingFootCore:
             held = _I.HELD_R if right else _I.HELD_L
             x[_I.ACTIVE], x[_I.RIGHT], x[_I.K] = 1.0, float(right), float(k)
             x[_I.LIFT] = x[held]
+            x[_I.LIFT_YAW] = x[_I.HELD_YAW.start + int(right)]
+            if p.follow_measured_yaw and foot_yaws is not None:  # the stance foot as it stands
+                require_finite("foot_yaws", foot_yaws)
+                stance = int(not right)
+                x[_I.HELD_YAW.start + stance] = float(foot_yaws[stance])
             x[_I.T0], x[_I.S0] = 0.0, 0.0
             x[_I.P0] = x[held][:2]
             x[_I.V0] = 0.0
@@ -355,7 +378,7 @@ class SwingFootCore:
         p = self.params
         out = np.zeros(20)
         out[0:3], out[10:13] = x[_I.HELD_L], x[_I.HELD_R]
-        out[3] = out[13] = p.foot_yaw
+        out[3], out[13] = x[_I.HELD_YAW]
         if x[_I.ACTIVE] > 0.5:
             t = min(max(float(t_in_phase), x[_I.T0]), x[_I.T])
             t_xy = self._xy_end(x)
@@ -368,6 +391,11 @@ class SwingFootCore:
             z, dz, d2z = self._height(x, s)
             o = 10 if x[_I.RIGHT] > 0.5 else 0
             out[o : o + 3] = [pos[0], pos[1], z]
+            if x[_I.LIFT_YAW] != p.foot_yaw:  # turns from its lift-off yaw (smoothstep in s)
+                u = min(max(s, 0.0), 1.0)
+                out[o + 3] = x[_I.LIFT_YAW] + (p.foot_yaw - x[_I.LIFT_YAW]) * u * u * (3 - 2 * u)
+            else:
+                out[o + 3] = p.foot_yaw
             out[o + 4 : o + 7] = [vel[0], vel[1], dz * sd]
             out[o + 7 : o + 10] = [acc[0], acc[1], d2z * sd * sd + dz * sdd]
         return out
@@ -395,6 +423,7 @@ class SwingFootTrajectory(LeafSystem):
         self._gait = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
         self._step = self.DeclareVectorInputPort("step_update", 3)
         self._feet = self.DeclareVectorInputPort("foot_positions", 4)
+        self._yaws = self.DeclareVectorInputPort("foot_yaws", 2)
         self._xd = self.DeclareDiscreteState(self._core.initial_state())
         self.DeclarePeriodicDiscreteUpdateEvent(self._core.control_period, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
@@ -432,8 +461,12 @@ class SwingFootTrajectory(LeafSystem):
         else:
             target, landing = phase.reference_landing, phase.ssp_time
         feet = self._feet.Eval(context) if self._feet.HasValue(context) else None
+        yaws = None
+        if self._p.follow_measured_yaw and self._yaws.HasValue(context):
+            yaws = self._yaws.Eval(context)
         x = context.get_discrete_state(self._xd).get_value()
-        abstract_value.set_value((self._core.advance(x, gait, target, float(landing), feet), phase))
+        new = self._core.advance(x, gait, target, float(landing), feet, yaws)
+        abstract_value.set_value((new, phase))
 
     def _update(self, context, discrete_state):
         x, _ = self._next.Eval(context)

@@ -22,7 +22,7 @@ def test_walk_in_place_schedule():
     assert push_start_time(g, ssp_index=5, fraction_left=0.7) == pytest.approx(5.9)
 
 
-@pytest.mark.parametrize("velocity_y", [0.0, 0.1])
+@pytest.mark.parametrize("velocity_y", [0.0, 0.05])
 def test_right_first_schedule_is_the_mirrored_left_first_one(velocity_y):
     left = plan_footsteps(GaitParams(n_steps=6, velocity_y=velocity_y))
     right = plan_footsteps(GaitParams(n_steps=6, velocity_y=-velocity_y, first_support="right"))

@@ -328,3 +328,37 @@ def test_a_swing_ended_early_lands_where_it_was_commanded():
     x = core.advance(x, gait(0.0, ssp=False, T=T), target, T, FEET)
     # held at the last commanded x, y (no jump to F_des), on the ground
     np.testing.assert_allclose(core.evaluate(x, 0.0)[10:13], [*commanded[:2], 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("follow", [False, True])
+def test_measured_stance_yaw_is_held_and_the_swing_foot_turns_back_to_the_plan(follow):
+    """With follow_measured_yaw the stance foot's yaw target is its measured yaw when the SSP
+    begins (later changes of the measurement do not move it); in the next SSP that foot swings
+    and turns from it back to foot_yaw along the height phase, landing on it. Without it both
+    targets stay at foot_yaw."""
+    p = SwingFootParams(follow_measured_yaw=follow)
+    core = SwingFootCore(params=p, control_period=DT)
+    T, n, n_dsp = 0.6, int(round(0.6 / DT)), int(round(0.3 / DT))
+    x = core.initial_state()
+    rows = []  # (SSP index, left yaw, right yaw)
+    for k, side, fref in ((1, LEFT, (0.0, -0.1225)), (2, RIGHT, (0.0, 0.1225))):
+        base = np.array([0.012, -0.008]) * k  # measured yaws when SSP k begins
+        for i in range(n + 1 + n_dsp):
+            t = i * DT if i <= n else (i - n) * DT
+            measured = base if i == 0 else base + 0.05  # moves after the SSP began
+            g = gait(t, k=k, T=T, ssp=i <= n, fref=fref, side=side)
+            g[4:6] = (0.0, side * 0.1225)
+            x = core.advance(x, g, np.asarray(fref), T, FEET, measured)
+            ev = core.evaluate(x, t)
+            rows.append((k, i <= n, ev[3], ev[13]))
+    k, ssp, left, right = (np.array(c) for c in zip(*rows, strict=True))
+    if not follow:
+        assert np.all(left == p.foot_yaw) and np.all(right == p.foot_yaw)
+        return
+    ssp1, ssp2 = (k == 1) & ssp, (k == 2) & ssp
+    np.testing.assert_array_equal(left[ssp1], 0.012)  # stance, latched when SSP 1 began
+    np.testing.assert_array_equal(right[ssp2], -0.016)  # stance of SSP 2, latched at its start
+    swing = left[ssp2]  # the left foot swings in SSP 2: from its latched yaw to foot_yaw
+    assert swing[0] == pytest.approx(0.012, abs=1e-12)
+    assert swing[-1] == pytest.approx(p.foot_yaw, abs=1e-12)
+    assert np.all(np.diff(swing) <= 1e-15)  # monotone (smoothstep in the height phase)
