@@ -36,7 +36,6 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
     AffineSystem,
-    ConstantVectorSource,
     MatrixGain,
     Multiplexer,
 )
@@ -239,6 +238,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
         c(gen.GetOutputPort("gait_phase"), dst.GetInputPort("gait_phase"))
     c(gen.GetOutputPort("foot_positions"), swing.GetInputPort("foot_positions"))
     c(est.GetOutputPort("foot_yaws"), swing.GetInputPort("foot_yaws"))
+    c(swing.GetOutputPort("foot_yaw_targets"), zmp.GetInputPort("foot_yaws"))
     feet_source = est if s.zmp_controller.foot_points == "measured" else gen
     c(feet_source.GetOutputPort("foot_positions"), zmp.GetInputPort("foot_positions"))
     for dst in (zmp, com):
@@ -247,8 +247,7 @@ def build_walking_simulation(*, scenario: WalkingScenario, meshcat=None) -> Walk
     # foot target [x, y, z + dz, roll, pitch, yaw] = M [pose (x, y, z, yaw); offset (dz, r, p)]
     m = np.zeros((6, 7))
     m[0, 0] = m[1, 1] = m[2, 2] = m[2, 4] = m[3, 5] = m[4, 6] = m[5, 3] = 1.0
-    pelvis = b.AddNamedSystem("pelvis_orientation", ConstantVectorSource(np.zeros(3)))
-    c(pelvis.get_output_port(), ik.GetInputPort("pelvis_orientation_target"))
+    c(swing.GetOutputPort("pelvis_orientation"), ik.GetInputPort("pelvis_orientation_target"))
     for side in ("left", "right"):
         mux = b.AddNamedSystem(f"{side}_foot_target_mux", Multiplexer([4, 3]))
         gain = b.AddNamedSystem(f"{side}_foot_target", MatrixGain(m))

@@ -32,7 +32,7 @@ import numpy as np  # noqa: E402
 from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
 
 import models  # noqa: E402
-from systems.gait_phase import LEFT, SUPPORT_SIDE  # noqa: E402
+from systems.gait_phase import LANDING_YAW, LEFT, SUPPORT_SIDE  # noqa: E402
 
 AXES = ("x", "y")  # the plot columns and printed axes
 
@@ -88,7 +88,9 @@ def landings(log: dict, feet: dict | None = None) -> list[dict]:
     """Per completed SSP: swing side, end time, planned landing (x, y: the stepping
     controller's F_des at the end of the SSP, the landing in force) and the MPC's dF_1 there;
     with measured feet (``feet``, or the plant state of a whole-body log) also the measured
-    sole point and orientation in the middle of the following DSP and the errors."""
+    sole point and orientation in the middle of the following DSP and the errors (position
+    against F_des; orientation: the largest of |roll|, |pitch| and the yaw's distance from the
+    planned landing's yaw)."""
     if feet is None and "plant_state" in log:
         feet = measured_feet(log)
     t = log["time"]
@@ -108,11 +110,13 @@ def landings(log: dict, feet: dict | None = None) -> list[dict]:
         }
         if feet is not None:
             meas = feet[side][i]
+            yaw = float(log["gait_phase"][i_end, LANDING_YAW])  # the planned landing's yaw
+            yaw_error = (meas[5] - yaw + np.pi) % (2 * np.pi) - np.pi
             row.update(
                 measured=meas[:2].copy(),
                 position_error=float(np.linalg.norm(meas[:2] - plan)),
                 height=float(meas[2]),
-                orientation_error=float(np.max(np.abs(meas[3:]))),
+                orientation_error=float(max(abs(meas[3]), abs(meas[4]), abs(yaw_error))),
             )
         rows.append(row)
     return rows
@@ -235,20 +239,24 @@ def summarise(log: dict, feet: dict | None = None) -> dict:
 def walk_end(log: dict, schedule, feet: dict | None = None) -> dict:
     """The end of the walk against the plan ``schedule`` (a ``GaitSchedule``): the measured
     middle of the feet (x, y [m]) and their mean yaw [rad] at the last sample, the planned
-    middle after the last step (``feet_middle_final``) and yaw (0: the planner does not
-    turn), and the distance between the two positions [m]."""
+    middle after the last step (``feet_middle_final``) and yaw (``final_yaw``), the distance
+    between the two positions [m] and between the yaws [rad]."""
     if feet is None:
         feet = measured_feet(log)
     position = 0.5 * (feet["left"][-1, :2] + feet["right"][-1, :2])
-    yaw = float(0.5 * (feet["left"][-1, 5] + feet["right"][-1, 5]))
     planned = np.asarray(schedule.feet_middle_final(), dtype=float)
+    planned_yaw = schedule.final_yaw()
+    # each foot's yaw unwrapped to the plan's (which may be past +-pi), then their mean
+    yaws = [planned_yaw + (feet[k][-1, 5] - planned_yaw + np.pi) % (2 * np.pi) - np.pi
+            for k in ("left", "right")]  # fmt: skip
+    yaw = float(0.5 * (yaws[0] + yaws[1]))
     return {
         "position": position,
         "planned_position": planned,
         "position_error": float(np.linalg.norm(position - planned)),
         "yaw": yaw,
-        "planned_yaw": 0.0,
-        "yaw_error": abs(yaw),
+        "planned_yaw": planned_yaw,
+        "yaw_error": abs(yaw - planned_yaw),
     }
 
 

@@ -1,14 +1,16 @@
 """TOCABI walks where it is told: a target velocity in, footholds from the footstep planner.
 
-    python examples/walk.py [--vx M_PER_S] [--vy M_PER_S] [--steps N]
+    python examples/walk.py [--vx M_PER_S] [--vy M_PER_S] [--yaw-rate RAD_PER_S] [--steps N]
                             [--scenario path.yaml] [--scenario-text YAML] [--out dir]
 
-``--vx`` (forward) and ``--vy`` (to the left) [m/s] set the footstep planner's target velocity
-(``gait.velocity_x`` / ``velocity_y``): each step of 0.9 s moves the body by v * 0.9 s, so
-``--vx 0.111`` is 0.1 m per step. The planner refuses a velocity beyond TOCABI's step limits
-with the allowed range. Writes <out>/walk.html (Meshcat recording), .png (x and y in the
-paper's layout) and .npz (every logged signal); prints whether the robot stayed up, how well
-each foot landed on the stepping controller's F_des, and where the walk ended against the plan.
+``--vx`` (forward) and ``--vy`` (to the left) [m/s], in the body's axes, and ``--yaw-rate``
+(to the left) [rad/s] set the footstep planner's target velocity (``gait.velocity_x``,
+``velocity_y``, ``yaw_rate``): each step of 0.9 s moves the body by v * 0.9 s and turns it
+by yaw_rate * 0.9 s, so ``--vx 0.111`` is 0.1 m per step and ``--yaw-rate 0.111`` 0.1 rad.
+The planner refuses a velocity beyond TOCABI's step limits with the allowed range.
+Writes <out>/walk.html (Meshcat recording), .png (x and y in the paper's layout) and .npz
+(every logged signal); prints whether the robot stayed up, how well each foot landed on the
+stepping controller's F_des (position and yaw), and where the walk ended against the plan.
 """
 
 import argparse
@@ -26,6 +28,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--vx", type=float, default=None, help="forward velocity [m/s]")
     parser.add_argument("--vy", type=float, default=None, help="velocity to the left [m/s]")
+    parser.add_argument("--yaw-rate", type=float, default=None, help="turn to the left [rad/s]")
     parser.add_argument("--steps", type=int, default=None, help="number of steps (SSPs)")
     parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO)
     parser.add_argument("--scenario-text", default=None, help="YAML overrides of the scenario")
@@ -34,7 +37,8 @@ def main(argv=None) -> int:
 
     try:
         scenario = load_walking_scenario(args.scenario, overrides=args.scenario_text)
-        for field, value in (("velocity_x", args.vx), ("velocity_y", args.vy)):
+        velocity = (("velocity_x", args.vx), ("velocity_y", args.vy), ("yaw_rate", args.yaw_rate))
+        for field, value in velocity:
             if value is not None:
                 setattr(scenario.gait, field, value)
         if args.steps is not None:

@@ -35,7 +35,7 @@ GAIT_PHASE = (
     "(from 1; in a DSP the SSP just ended, 0 before the first); [2] time in the phase [s]; "
     "then of the SSP in force or upcoming: [3] T_ssp [s], [4:6] support foot F0 x, y [m], "
     "[6:8] F_ref,1 x, y (the planned landing, zero of dF) [m]; [8] support side of SSP k "
-    "(+1 left, -1 right, 0 before SSP 1)"
+    "(+1 left, -1 right, 0 before SSP 1); [9] yaw of F0, [10] yaw of F_ref,1 [rad]"
 )
 MEANING = {
     # the TOCABI station (diagrams/tocabi_station.py)
@@ -108,6 +108,11 @@ MEANING = {
     "dsp_scale": "s = 1 - T_dsp^opt / T_dsp [-]",
     # swing foot, ZMP controller, desired CoM
     "swing_foot.foot_positions": "footholds the feet on the ground follow, " + FEET_XY,
+    "swing_foot.pelvis_orientation": "pelvis target: roll 0, pitch 0, the mean yaw of the two"
+    " foot targets [rad]",
+    "swing_foot.foot_yaw_targets": "yaw targets of the left, right foot [rad]",
+    "zmp_controller.foot_yaws": "yaw targets of the left, right foot [rad] (the admittance's"
+    " tilts turned into each foot's roll and pitch)",
     "swing_foot.foot_yaws": "measured foot yaw, left, right [rad] (the stance foot's yaw"
     " target at the start of an SSP, with follow_measured_yaw)",
     "left_foot_pose": "x, y, z [m], yaw [rad] of the left sole point, world",
@@ -149,7 +154,6 @@ MEANING = {
 }
 # Drake primitives that only wire (their ports are u0.. / y0): what each does.
 WIRING = {
-    "pelvis_orientation": "constant upright pelvis orientation target (0, 0, 0)",
     "left_foot_target_mux": "stacks left_foot_pose (4) and left_foot_offset (3)",
     "right_foot_target_mux": "stacks right_foot_pose (4) and right_foot_offset (3)",
     "left_foot_target": "maps pose + offset to the IK's foot target (6)",

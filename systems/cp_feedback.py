@@ -37,7 +37,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.capture_point import cp_discretisation, cp_end_of_step, natural_frequency
 from systems.footstep_mpc import SOLVER_STATS_SIZE
-from systems.mpc_horizon import MpcHorizon
+from systems.mpc_horizon import MpcHorizon, to_axes, to_world
 from systems.validation import require_finite, require_in_range
 
 
@@ -90,11 +90,13 @@ class CpFeedback:
         return xi_ref0, hz.p_ref[0].copy(), hz.zmp_lb[0].copy(), hz.zmp_ub[0].copy()
 
     def evaluate(self, hz: MpcHorizon, cp):
-        """(p_des (2,), xi_T (2,)) at hz.t0: the law and eq. (3) with p_des held to the SSP end."""
+        """(p_des (2,), xi_T (2,)) at hz.t0: the law and eq. (3) with p_des held to the SSP end
+        (``cp`` and both results in world axes; the law acts in the horizon's)."""
         xi_ref0, p_ref, lo, hi = self.references(hz)
+        cp = to_axes(hz.yaw, cp)
         p = self.zmp(cp, xi_ref0, p_ref, lo, hi)
         xi_t = cp_end_of_step(cp, p, self.omega, max(hz.t_ssp_end - hz.t0, 0.0))
-        return p, xi_t
+        return to_world(hz.yaw, p), to_world(hz.yaw, xi_t)
 
 
 class CpFeedbackController(LeafSystem):

@@ -50,7 +50,7 @@ from systems.capture_point import (
     natural_frequency,
 )
 from systems.footstep_mpc import CpMpcPlan, FootstepMpc, declare_plan_state_and_outputs
-from systems.mpc_horizon import MpcHorizon
+from systems.mpc_horizon import MpcHorizon, to_axes
 from systems.validation import require_finite, require_in_range, require_positive
 
 _log = logging.getLogger(__name__)
@@ -195,9 +195,12 @@ class CpMpc(FootstepMpc):
         return b
 
     def solve(self, hz: MpcHorizon, cp, *, previous: CpMpcPlan | None = None) -> CpMpcPlan:
-        """Solve both axes at hz.t0 from the measured CP ``cp`` (2,)."""
+        """Solve both axes at hz.t0 from the measured CP ``cp`` (2, world axes); the plan is in
+        the horizon's axes (``hz.yaw``)."""
         cp = np.asarray(cp, dtype=float)
         require_finite("capture_point", cp)
+        cp = to_axes(hz.yaw, cp)
+        previous = None if previous is None else previous.in_axes(hz.yaw)
         n, m = self.n, self.m
         if hz.s_lower.shape != (n, m, 2) or hz.xi_ref.shape != (n, 2):
             raise ValueError(
@@ -236,6 +239,7 @@ class CpMpc(FootstepMpc):
             status=status,
             first_landing=hz.first_landing,
             solve_time=times,
+            yaw=hz.yaw,
         )
 
     def cp_at(self, hz: MpcHorizon, xi: np.ndarray, zmp: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ Clarabel on the same program);
 output ports.
 """
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -27,7 +28,7 @@ from pydrake.solvers import (
 )
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from systems.mpc_horizon import MpcHorizon
+from systems.mpc_horizon import MpcHorizon, to_axes, to_world
 from systems.qp_logging import solve_logged
 
 SOLVER_STATS_SIZE = 4  # solver_stats port: wall time x, y [s], thread CPU time x, y [s]
@@ -69,7 +70,8 @@ class CpMpcPlan:
     """One MPC solution (both axes). zmp (N, 2) = P [m]; df (m, 2) = dF [m]; xi (N+1, 2)
     predicted CP from xi_0 [m]; xi_T the predicted CP at the end of the current SSP [m];
     status 0 solved, 1 fallback; second_attempt 1 on an axis that OSQP left unsolved and the
-    second attempt (Clarabel) solved."""
+    second attempt (Clarabel) solved. Every position is in the axes of the horizon it was
+    solved on (``yaw``: the world's turned by it); the outputs are in world axes."""
 
     t0: float = 0.0  # [s] time of the solve
     zmp: np.ndarray | None = None
@@ -81,6 +83,18 @@ class CpMpcPlan:
     solve_time: np.ndarray = field(default_factory=lambda: np.zeros(2))  # wall [s] per axis
     solve_cpu_time: np.ndarray = field(default_factory=lambda: np.zeros(2))  # thread CPU [s]
     second_attempt: np.ndarray = field(default_factory=lambda: np.zeros(2))  # per axis [-]
+    yaw: float = 0.0  # [rad] the axes of zmp, df, xi and xi_T (MpcHorizon.yaw)
+
+    def in_axes(self, yaw: float) -> "CpMpcPlan":
+        """This plan with its positions in the axes turned by ``yaw`` (itself if they are)."""
+        if yaw == self.yaw:
+            return self
+        turn = yaw - self.yaw
+        out = dataclasses.replace(self, yaw=yaw, xi_T=to_axes(turn, self.xi_T))
+        for name in ("zmp", "df", "xi"):
+            value = getattr(self, name)
+            setattr(out, name, None if value is None else to_axes(turn, value))
+        return out
 
 
 class FootstepMpc:
@@ -220,6 +234,11 @@ class FootstepMpc:
         return zmp, df, times, cpu, ok
 
 
+def _first(rows) -> np.ndarray:
+    """The first row of a plan's (k, 2) array, zeros before the first solve."""
+    return rows[0] if rows is not None else np.zeros(2)
+
+
 def declare_plan_state_and_outputs(system: LeafSystem, *, sample_time: float):
     """Declares on ``system`` the sampled plan (abstract state holding a ``CpMpcPlan``, updated
     by ``system._update`` every ``sample_time``) and the outputs every balance MPC shares:
@@ -241,9 +260,9 @@ def declare_plan_state_and_outputs(system: LeafSystem, *, sample_time: float):
         return calc
 
     for name, size, fn in [
-        ("desired_zmp", 2, lambda p: p.zmp[0] if p.zmp is not None else np.zeros(2)),
-        ("footstep_displacement", 2, lambda p: p.df[0] if p.df is not None else np.zeros(2)),
-        ("cp_end_of_ssp", 2, lambda p: p.xi_T),
+        ("desired_zmp", 2, lambda p: to_world(p.yaw, _first(p.zmp))),
+        ("footstep_displacement", 2, lambda p: to_world(p.yaw, _first(p.df))),
+        ("cp_end_of_ssp", 2, lambda p: to_world(p.yaw, p.xi_T)),
         ("mpc_status", 1, lambda p: [p.status]),
         (
             "solver_stats",

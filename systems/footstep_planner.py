@@ -8,17 +8,21 @@ after the last SSP lasts ``t_final`` and moves the ZMP to the middle of the feet
 the robot stands. This planner is the one place that decides the support side of each SSP; the
 pattern generator passes it on in ``gait_phase`` (systems/gait_phase.py).
 
-The swing foot of SSP k lands at the body path point d_k = v (t_ssp + t_dsp) k plus its lateral
-offset (+-foot_y); the last step lands beside the support foot. With the default v = 0 this is
-the paper's walk in place (14 steps, 0.6 s SSP + 0.3 s DSP, feet at y = +-0.1225 m).
+The body path: heading psi_k = yaw_rate (t_ssp + t_dsp) k and point d_k = d_{k-1} +
+R(psi_{k-1}) v (t_ssp + t_dsp), with v = (velocity_x, velocity_y) in the body frame (forward,
+left) and d_0 = 0. The swing foot of SSP k lands at d_k + R(psi_k) (0, +-foot_y) with yaw
+psi_k; the last step lands beside the support foot, with its yaw. With the default v = 0 and
+no yaw rate this is the paper's walk in place (14 steps, 0.6 s SSP + 0.3 s DSP, feet at
+y = +-0.1225 m).
 
 TOCABI's limits bound the target velocity (``validate``): a landing is at most
 ``max_step_length`` ahead of or behind its support foot, and its lateral distance from it,
 2 foot_y +- v_y (t_ssp + t_dsp), stays within [``min_foot_spacing``, ``max_foot_spacing``]
-(leg collision, kinematics). A velocity beyond them is an error naming the field and the
-allowed range, never a clipped plan.
+(leg collision, kinematics); a step turns by at most ``max_step_yaw``. A velocity beyond
+them is an error naming the field and the allowed range, never a clipped plan.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +53,7 @@ class GaitParams:
     foot_y: float = 0.1225  # lateral ankle position of each foot, +-foot_y [m]
     velocity_x: float = 0.0  # target walking velocity forward [m/s] (0 = in place)
     velocity_y: float = 0.0  # target walking velocity to the left [m/s]
+    yaw_rate: float = 0.0  # target turning rate, to the left (counter-clockwise) [rad/s]
     first_support: str = "left"  # support foot of SSP 1: "left" or "right"
     # TOCABI's limits on the plan (each step moves the body by v (t_ssp + t_dsp)):
     # largest |x| distance of a landing from the support foot [m] (0.35 m thigh and shank)
@@ -58,6 +63,8 @@ class GaitParams:
     min_foot_spacing: float = 0.18
     # ... and at most this (kinematics; published next-foot bound |y| <= 0.33 m)
     max_foot_spacing: float = 0.33
+    # largest turn of one step [rad] (hip yaw range; the inner feet stay min_foot_spacing apart)
+    max_step_yaw: float = 0.2
 
     def validate(self, prefix: str = "gait") -> None:
         require_in_range(f"{prefix}.n_steps", self.n_steps, 1, 1000)
@@ -88,6 +95,9 @@ class GaitParams:
         )
         vy_max /= period
         require_in_range(f"{prefix}.velocity_y", self.velocity_y, -vy_max, vy_max, unit="m/s")
+        require_in_range(f"{prefix}.max_step_yaw", self.max_step_yaw, 0.0, 0.5, unit="rad")
+        w_max = self.max_step_yaw / period
+        require_in_range(f"{prefix}.yaw_rate", self.yaw_rate, -w_max, w_max, unit="rad/s")
 
 
 @dataclass
@@ -96,7 +106,8 @@ class GaitSchedule:
 
     support_side: +1 left / -1 right foot in support; support_pos F0 (n, 2); landing_pos F_ref
     of the swing foot (n, 2); lift_pos where the swing foot lifts off (n, 2); t_ssp (n,);
-    t_dsp_after (n,) the DSP after each SSP (the last one is t_final).
+    t_dsp_after (n,) the DSP after each SSP (the last one is t_final); support_yaw,
+    landing_yaw, lift_yaw (n,) the yaw of those feet [rad] (the feet start at yaw 0).
     """
 
     t_init: float
@@ -109,6 +120,9 @@ class GaitSchedule:
     lift_pos: np.ndarray
     t_ssp: np.ndarray
     t_dsp_after: np.ndarray
+    support_yaw: np.ndarray
+    landing_yaw: np.ndarray
+    lift_yaw: np.ndarray
 
     @property
     def n_steps(self) -> int:
@@ -140,6 +154,10 @@ class GaitSchedule:
         """Middle of the two feet after the last step (the final ZMP and CP) [m]."""
         return 0.5 * (self.support_pos[-1] + self.landing_pos[-1])
 
+    def final_yaw(self) -> float:
+        """Yaw of the feet after the last step [rad]."""
+        return float(self.landing_yaw[-1])
+
 
 def plan_footsteps(params: GaitParams) -> GaitSchedule:
     """Footholds and nominal timing for ``params`` (see module docstring)."""
@@ -147,26 +165,35 @@ def plan_footsteps(params: GaitParams) -> GaitSchedule:
     n = int(params.n_steps)
     period = params.t_ssp + params.t_dsp
     v = np.array([params.velocity_x, params.velocity_y])
+    turn = params.yaw_rate * period  # yaw of one step [rad]
     first = LEFT if params.first_support == "left" else RIGHT
     left = np.array([0.0, params.foot_y])
     right = np.array([0.0, -params.foot_y])
     feet = {LEFT: left.copy(), RIGHT: right.copy()}
+    yaws = {LEFT: 0.0, RIGHT: 0.0}
     side = np.empty(n)
     support = np.empty((n, 2))
     landing = np.empty((n, 2))
     lift = np.empty((n, 2))
+    support_yaw, landing_yaw, lift_yaw = np.empty(n), np.empty(n), np.empty(n)
+    centre, heading = np.zeros(2), 0.0  # the body path d_k, psi_k
     for i in range(n):
         s = first if i % 2 == 0 else -first
         swing = -s
         side[i] = s
-        support[i] = feet[s]
-        lift[i] = feet[swing]
+        support[i], support_yaw[i] = feet[s], yaws[s]
+        lift[i], lift_yaw[i] = feet[swing], yaws[swing]
         if i == n - 1:  # last step: beside the support foot
-            centre = feet[s] - np.array([0.0, s * params.foot_y])
-        else:
+            heading = yaws[s]
+            centre = feet[s] - _rotate(heading, (0.0, s * params.foot_y))
+        elif turn == 0.0:  # straight (the same arithmetic as before any turning)
             centre = v * period * (i + 1)
-        landing[i] = centre + np.array([0.0, swing * params.foot_y])
-        feet[swing] = landing[i].copy()
+        else:
+            centre = centre + _rotate(heading, v * period)
+            heading = turn * (i + 1)
+        landing[i] = centre + _rotate(heading, (0.0, swing * params.foot_y))
+        landing_yaw[i] = heading
+        feet[swing], yaws[swing] = landing[i].copy(), heading
     t_dsp_after = np.full(n, params.t_dsp)
     t_dsp_after[-1] = params.t_final
     sched = GaitSchedule(
@@ -180,10 +207,22 @@ def plan_footsteps(params: GaitParams) -> GaitSchedule:
         lift_pos=lift,
         t_ssp=np.full(n, params.t_ssp),
         t_dsp_after=t_dsp_after,
+        support_yaw=support_yaw,
+        landing_yaw=landing_yaw,
+        lift_yaw=lift_yaw,
     )
     require_finite("gait schedule", sched.landing_pos)
     require_nonnegative("gait schedule t_ssp", sched.t_ssp)
     return sched
+
+
+def _rotate(yaw: float, xy) -> np.ndarray:
+    """R(yaw) xy: the vector xy of a frame turned by yaw, in world axes (exact at yaw 0)."""
+    x, y = float(xy[0]), float(xy[1])
+    if yaw == 0.0:
+        return np.array([x, y])
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * x - s * y, s * x + c * y])
 
 
 def push_start_time(params: GaitParams, *, ssp_index: int, fraction_left: float) -> float:

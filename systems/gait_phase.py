@@ -19,6 +19,8 @@ double-support phase (DSP) the SSP that just ended:
   zero of dF_1, eq. (6)) [m]
 - 8 ``SUPPORT_SIDE``: the support foot of SSP k, ``LEFT`` (+1) or ``RIGHT`` (-1); ``NO_SUPPORT``
   (0) in the initial DSP [-]. In a DSP the foot that has just landed is the other one.
+- 9 ``SUPPORT_YAW``: the yaw of that SSP's support foot F0 (the footstep planner's) [rad]
+- 10 ``LANDING_YAW``: the yaw of its swing foot's landing [rad]
 """
 
 import math
@@ -39,7 +41,9 @@ SSP_TIME = 3
 SUPPORT_FOOT = slice(4, 6)
 REFERENCE_LANDING = slice(6, 8)
 SUPPORT_SIDE = 8
-GAIT_PHASE_SIZE = 9
+SUPPORT_YAW = 9
+LANDING_YAW = 10
+GAIT_PHASE_SIZE = 11
 
 # the view of the latest vector read, per class: a tick's blocks all read the same vector, and
 # a view is immutable (frozen, read-only arrays), so one view serves them all
@@ -57,6 +61,8 @@ class GaitPhase:
     support_foot: np.ndarray  # (2,) F0 of the SSP in force or upcoming [m]
     reference_landing: np.ndarray  # (2,) F_ref,1 of that SSP's swing foot [m]
     support_side: float  # LEFT (+1) / RIGHT (-1) support foot of SSP k, NO_SUPPORT (0) [-]
+    support_yaw: float = 0.0  # yaw of F0 [rad]
+    landing_yaw: float = 0.0  # yaw of the swing foot's landing F_ref,1 [rad]
 
     @classmethod
     def from_vector(cls, vector, name: str = "gait_phase") -> "GaitPhase":
@@ -71,7 +77,7 @@ class GaitPhase:
         cached = _LAST_VIEW.get(cls)
         if cached is not None and cached[0] == values:  # every block reads the same vector
             return cached[1]
-        flag, index, time_in_phase, ssp_time, f0x, f0y, f1x, f1y, side = values
+        flag, index, time_in_phase, ssp_time, f0x, f0y, f1x, f1y, side, yaw0, yaw1 = values
         if not math.isfinite(sum(values)):
             require_finite(name, v)
         support_foot, reference_landing = np.array((f0x, f0y)), np.array((f1x, f1y))
@@ -84,6 +90,8 @@ class GaitPhase:
             support_foot=support_foot,
             reference_landing=reference_landing,
             support_side=side,
+            support_yaw=yaw0,
+            landing_yaw=yaw1,
         )
         allowed = (NO_SUPPORT,) if phase.ssp_index < 1 else (LEFT, RIGHT)
         if phase.support_side not in allowed:
@@ -105,6 +113,8 @@ class GaitPhase:
         v[SUPPORT_FOOT] = self.support_foot
         v[REFERENCE_LANDING] = self.reference_landing
         v[SUPPORT_SIDE] = self.support_side
+        v[SUPPORT_YAW] = self.support_yaw
+        v[LANDING_YAW] = self.landing_yaw
         return v
 
     @property

@@ -6,6 +6,7 @@
 selection matrix S_f of eq. (6) (kept per bound side and axis) and the dF bounds.
 """
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -94,14 +95,25 @@ class SupportGeometry:
                 f"got {self.pin_landing_in_window!r}"
             )
 
-    def foot_box(self, ankle, *, margins: bool = True):
-        """(lower (2,), upper (2,)) corners of the ZMP region of one foot at ``ankle``."""
+    def foot_box(self, ankle, *, margins: bool = True, yaw: float = 0.0):
+        """(lower (2,), upper (2,)) corners of the ZMP region of one foot at ``ankle``, in axes
+        turned by ``yaw`` from the foot's: the largest box in those axes that lies inside the
+        foot's rectangle for any point of it (each side moved in by the other side's reach
+        times |sin yaw|, then divided by cos yaw; the foot's own box at yaw 0)."""
         mb, mf, ms = (
             (self.margin_back, self.margin_front, self.margin_side) if margins else (0.0, 0.0, 0.0)
         )
         a = np.asarray(ankle, dtype=float)
-        lo = a + np.array([-(self.sole_x_back - mb), -(self.sole_half_width - ms)])
-        hi = a + np.array([self.sole_x_front - mf, self.sole_half_width - ms])
+        back, front = self.sole_x_back - mb, self.sole_x_front - mf
+        side = self.sole_half_width - ms
+        if yaw != 0.0:
+            c, s = math.cos(yaw), abs(math.sin(yaw))
+            back, front = (back - side * s) / c, (front - side * s) / c
+            side = (side - max(back, front) * s) / c
+            if min(back, front, side) < 0.0:
+                raise ValueError(f"foot_box: yaw {yaw:g} rad leaves no box inside the foot")
+        lo = a + np.array([-back, -side])
+        hi = a + np.array([front, side])
         return lo, hi
 
 
@@ -124,6 +136,24 @@ class MpcHorizon:
     t_ssp_end: float  # end of the current (or upcoming) SSP [s]
     in_ssp: bool  # t0 lies in an SSP
     first_landing: int  # 0-based SSP index whose swing landing is dF_1 (n_steps: none)
+    # [rad] the axes of every position above: the world's turned by this yaw (the support
+    # foot's of the SSP in force or upcoming), so that x is along that foot and the bounds
+    # follow it; 0 without turning
+    yaw: float = 0.0
+
+
+def to_axes(yaw: float, xy) -> np.ndarray:
+    """World vectors xy (..., 2) in axes turned by yaw: R(yaw)^T xy (xy itself at yaw 0)."""
+    xy = np.asarray(xy, dtype=float)
+    if yaw == 0.0:
+        return xy
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.stack([c * xy[..., 0] + s * xy[..., 1], -s * xy[..., 0] + c * xy[..., 1]], -1)
+
+
+def to_world(yaw: float, xy) -> np.ndarray:
+    """Vectors xy (..., 2) of axes turned by yaw, in world axes: R(yaw) xy."""
+    return to_axes(-yaw, xy)
 
 
 def build_horizon(
@@ -153,29 +183,39 @@ def build_horizon(
     s = st.schedule
     nst = s.n_steps
     m = int(geom.max_footsteps)
+    is_ssp0, q0, _ = core.phase_of(st, t0)
+    k1 = q0 if is_ssp0 else q0 + 1
+    yaw = float(s.support_yaw[min(max(k1, 0), nst - 1)])  # the horizon's axes
     times = t0 + ts * np.arange(-1, n + 1)
     _, xi_all = core.evaluate(st, times)
+    xi_all = to_axes(yaw, xi_all)
     # per-sample ZMP reference: the constant ZMP that takes xi_ref(t_k) exactly to
     # xi_ref(t_k+1) under eq. (4), so that P = p_ref reproduces the CP reference
     a_d, b_d = cp_discretisation(core.omega, ts)
     p_eq = (xi_all[1:] - a_d * xi_all[:-1]) / b_d
     p_ref = p_eq[1:]
-    is_ssp0, q0, _ = core.phase_of(st, t0)
-    k1 = q0 if is_ssp0 else q0 + 1
     starts = s.ssp_start_times()
     ends = starts + s.t_ssp
-    lo_off, hi_off = geom.foot_box(np.zeros(2))
+    boxes = {}  # foot yaw -> its box offsets in the horizon's axes
 
-    def landing(q):  # (centre for the bounds, position in the schedule, dF column or -1)
+    def box(foot_yaw):
+        if foot_yaw not in boxes:
+            boxes[foot_yaw] = geom.foot_box(np.zeros(2), yaw=foot_yaw - yaw)
+        return boxes[foot_yaw]
+
+    def landing(q):  # (centre for the bounds, position in the schedule, dF column or -1, yaw)
         j = q - k1
+        y = float(s.landing_yaw[q])
         if 0 <= j < m:
-            return core.reference_landing(st, q), s.landing_pos[q], j
-        return s.landing_pos[q], s.landing_pos[q], -1
+            return to_axes(yaw, core.reference_landing(st, q)), to_axes(yaw, s.landing_pos[q]), j, y
+        landed = to_axes(yaw, s.landing_pos[q])
+        return landed, landed, -1, y
 
     def support(q):
         if q >= 1 and q - 1 >= k1:
             return landing(q - 1)
-        return s.support_pos[q], s.support_pos[q], -1
+        foot = to_axes(yaw, s.support_pos[q])
+        return foot, foot, -1, float(s.support_yaw[q])
 
     ts_s = times[1 : n + 1]
     qs = np.searchsorted(starts, ts_s, side="right") - 1
@@ -188,21 +228,21 @@ def build_horizon(
         q, in_ssp = key
         rows = np.nonzero((qs == q) & (ssp == in_ssp))[0]
         if in_ssp:
-            a_c, a_p, a_j = support(q)
-            b_c, b_p, b_j = a_c, a_p, a_j
+            a_c, a_p, a_j, a_y = support(q)
+            b_c, b_p, b_j, b_y = a_c, a_p, a_j, a_y
         elif q < 0:
             first_left = s.support_side[0] > 0
-            other = s.initial_right if first_left else s.initial_left
-            a_c, a_p, a_j = other, other, -1
-            b_c, b_p, b_j = support(0)
+            other = to_axes(yaw, s.initial_right if first_left else s.initial_left)
+            a_c, a_p, a_j, a_y = other, other, -1, 0.0
+            b_c, b_p, b_j, b_y = support(0)
         else:
-            a_c, a_p, a_j = support(q)
-            b_c, b_p, b_j = landing(q)
+            a_c, a_p, a_j, a_y = support(q)
+            b_c, b_p, b_j, b_y = landing(q)
         for ax in range(2):  # DSP: box of both feet; each side from the foot that spans it
-            lo_c, lo_j = (b_c, b_j) if b_p[ax] <= a_p[ax] else (a_c, a_j)
-            hi_c, hi_j = (a_c, a_j) if b_p[ax] <= a_p[ax] else (b_c, b_j)
-            lb[rows, ax] = lo_c[ax] + lo_off[ax]
-            ub[rows, ax] = hi_c[ax] + hi_off[ax]
+            lo_c, lo_j, lo_y = (b_c, b_j, b_y) if b_p[ax] <= a_p[ax] else (a_c, a_j, a_y)
+            hi_c, hi_j, hi_y = (a_c, a_j, a_y) if b_p[ax] <= a_p[ax] else (b_c, b_j, b_y)
+            lb[rows, ax] = lo_c[ax] + box(lo_y)[0][ax]
+            ub[rows, ax] = hi_c[ax] + box(hi_y)[1][ax]
             if lo_j >= 0:
                 s_lo[rows, lo_j, ax] = 1.0
             if hi_j >= 0:
@@ -221,7 +261,7 @@ def build_horizon(
     df_planned = np.zeros((m, 2))
     for j in range(min(m, nst - k1)):
         if used[j]:
-            df_planned[j] = s.landing_pos[k1 + j] - core.reference_landing(st, k1 + j)
+            df_planned[j] = to_axes(yaw, s.landing_pos[k1 + j] - core.reference_landing(st, k1 + j))
     in_window = is_ssp0 and ends[q0] - t0 <= geom.freeze_time
     if in_window and geom.pin_landing_in_window:
         df_lb[0] = df_ub[0] = df_planned[0]
@@ -241,4 +281,5 @@ def build_horizon(
         t_ssp_end=float(ends[k1]) if k1 < nst else t0,
         in_ssp=bool(is_ssp0),
         first_landing=k1,
+        yaw=yaw,
     )

@@ -62,7 +62,7 @@ from systems.capture_point import (
 )
 from systems.footstep_planner import GaitParams, GaitSchedule, plan_footsteps
 from systems.gait_phase import GAIT_PHASE_SIZE, NO_SUPPORT, GaitPhase
-from systems.mpc_horizon import MpcHorizon, SupportGeometry, build_horizon
+from systems.mpc_horizon import MpcHorizon, SupportGeometry, build_horizon, to_world
 from systems.validation import (
     require_finite,
     require_in_range,
@@ -479,6 +479,8 @@ class WalkingPattern:
             support_foot=s.support_pos[k_next],
             reference_landing=self.reference_landing(st, k_next),
             support_side=s.support_side[q] if q >= 0 else NO_SUPPORT,
+            support_yaw=s.support_yaw[k_next],
+            landing_yaw=s.landing_yaw[k_next],
         ).to_vector()
 
     def feet(self, st: PatternState, t: float):
@@ -492,14 +494,26 @@ class WalkingPattern:
         return (sup, land) if s.support_side[q] > 0 else (land, sup)
 
     def support_polygon(self, st: PatternState, t: float, geom: "SupportGeometry") -> np.ndarray:
-        """Box (x_min, x_max, y_min, y_max) of the physical support region now (no margins)."""
+        """Box (x_min, x_max, y_min, y_max) of the physical support region now (no margins;
+        around the turned soles when the feet are turned)."""
         s = st.schedule
         is_ssp, q, _ = self.phase_of(st, t)
         if is_ssp:
-            feet = [s.support_pos[q]]
+            feet, yaws = [s.support_pos[q]], [float(s.support_yaw[q])]
         else:
-            feet = list(self.feet(st, t))
+            feet = list(self.feet(st, t))  # left, right
+            yaws = [0.0, 0.0]
+            if q >= 0:
+                yaws = [float(s.support_yaw[q]), float(s.landing_yaw[q])]
+                if s.support_side[q] < 0:
+                    yaws.reverse()
         (lo_x, lo_y), (hi_x, hi_y) = (b.tolist() for b in geom.foot_box(np.zeros(2), margins=False))
+        if any(yaws):  # turned feet: the box around their turned soles
+            corners = np.array([[lo_x, lo_y], [hi_x, lo_y], [hi_x, hi_y], [lo_x, hi_y]])
+            pts = np.vstack(
+                [np.asarray(f) + to_world(y, corners) for f, y in zip(feet, yaws, strict=True)]
+            )
+            return np.array([pts[:, 0].min(), pts[:, 0].max(), pts[:, 1].min(), pts[:, 1].max()])
         xs, ys = [float(f[0]) for f in feet], [float(f[1]) for f in feet]
         return np.array([min(xs) + lo_x, max(xs) + hi_x, min(ys) + lo_y, max(ys) + hi_y])
 

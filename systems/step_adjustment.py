@@ -38,6 +38,7 @@ from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
+from systems.mpc_horizon import to_axes, to_world
 from systems.qp_logging import solve_logged
 from systems.validation import (
     require_choice,
@@ -401,7 +402,16 @@ class SteppingCore:
         prev = np.asarray(state, float)
         phase = GaitPhase.from_vector(gait_phase)
         is_ssp, k, t = phase.is_ssp, phase.ssp_index, max(phase.time_in_phase, 0.0)
-        f0, fref = phase.support_foot, phase.reference_landing
+        # eq. (7) in the support foot's axes (its bounds are along and across that foot)
+        yaw = phase.support_yaw
+        f0, fref = to_axes(yaw, phase.support_foot), to_axes(yaw, phase.reference_landing)
+        xi_world, capture_point = capture_point, to_axes(yaw, capture_point)
+        step_displacement, cp_end_of_ssp = (
+            to_axes(yaw, step_displacement),
+            to_axes(yaw, cp_end_of_ssp),
+        )
+        if plan_cp_offset is not None:
+            plan_cp_offset = to_axes(yaw, plan_cp_offset)
         step_number = k if is_ssp else k + 1
         f_nom, b_nom = self.nominals(
             support_foot=f0,
@@ -415,9 +425,10 @@ class SteppingCore:
         same_step = int(prev[_STEP_NUMBER]) == step_number
         frozen = is_ssp and same_step and prev[_FROZEN] > 0.5
         if not self.enabled or not is_ssp:  # fixed footsteps, or a DSP: the nominal
-            f_out = f_nom if self.enabled else fref
+            f_out = to_world(yaw, f_nom if self.enabled else fref)
             new[_F_DES], new[_T_DES] = f_out, self.nominal_ssp_time
-            new[_F_OPT], new[_T_OPT], new[_B_OPT] = f_out, self.nominal_ssp_time, b_nom
+            new[_F_OPT], new[_T_OPT] = f_out, self.nominal_ssp_time
+            new[_B_OPT] = to_world(yaw, b_nom)
             new[_STATUS], new[_FROZEN] = 0.0, 0.0
             return new
         sol = self.qp.solve(
@@ -432,17 +443,19 @@ class SteppingCore:
         )
         status = STATUS_RELAXED if sol.relaxed else 0.0
         if sol.success:
-            new[_F_OPT], new[_T_OPT], new[_B_OPT] = sol.step, sol.ssp_time, sol.cp_offset
+            new[_F_OPT], new[_T_OPT] = to_world(yaw, sol.step), sol.ssp_time
+            new[_B_OPT] = to_world(yaw, sol.cp_offset)
         else:
             status += STATUS_FALLBACK
             if not same_step:  # no previous solution for this step: the nominal one
-                new[_F_OPT], new[_T_OPT], new[_B_OPT] = f_nom, self.nominal_ssp_time, b_nom
+                new[_F_OPT], new[_T_OPT] = to_world(yaw, f_nom), self.nominal_ssp_time
+                new[_B_OPT] = to_world(yaw, b_nom)
             log = logger.debug if int(prev[_STATUS]) & int(STATUS_FALLBACK) else logger.warning
             log(
                 "stepping QP failed (SSP %d, t = %.3f s, xi = %s): keeping %s step",
                 step_number,
                 t,
-                np.round(capture_point, 4),
+                np.round(xi_world, 4),
                 "previous" if same_step else "nominal",
             )
         if not frozen:

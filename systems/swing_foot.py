@@ -33,12 +33,13 @@ T_ssp^opt from the stepping controller, eq. (7), changing during the swing.
   the foot lands at T_ssp with zero vertical velocity. If that quadratic would not be
   monotone (T_ssp lengthened a lot late in the swing), s is re-timed linearly instead
   (z continuous, zdot jumps). Either way s stays in [0, 1], so z >= stance_z.
-- orientation: flat (roll = pitch = 0), yaw held at `foot_yaw`. With `follow_measured_yaw`
+- orientation: flat (roll = pitch = 0); the swing foot turns from its lift-off yaw to its
+  landing's (the gait phase's landing yaw, from the footstep planner, plus `foot_yaw`) along
+  the height phase, and a foot on the ground holds its yaw. With `follow_measured_yaw`
   (input `foot_yaws`, the measured yaw of each sole) the stance foot's yaw target becomes its
-  measured yaw when an SSP begins (after the DSP, the foot has settled), and the swing foot
-  turns from the yaw it lifted off with to `foot_yaw` along the height phase: a stance foot
-  that slipped in yaw is then targeted where it really is, so the IK's joint angles put the
-  swing foot at `foot_yaw` in the world and the slip does not carry over from step to step.
+  measured yaw when an SSP begins (after the DSP, the foot has settled): a stance foot that
+  slipped in yaw is then targeted where it really is, so the IK's joint angles put the swing
+  foot at its planned yaw in the world and the slip does not carry over from step to step.
   (Following the measured yaw all the time would also follow a foot twisting at touchdown.)
 - landing: when the SSP ends (gait_phase turns to DSP) the swing foot is held where it was
   last commanded, on the ground: F_des after a full swing; short of it when the SSP ended
@@ -61,7 +62,10 @@ Ports of `SwingFootTrajectory`:
   foot positions, else the constructor's `initial_left_xy`/`initial_right_xy`; later the
   footholds that the feet on the ground follow), `foot_yaws` (2: left, right measured sole
   yaw [rad]; optional, read with `follow_measured_yaw`).
-- outputs: `left_foot_pose`, `right_foot_pose` (4: x, y, z, yaw; the desired position of the
+- outputs: `foot_yaw_targets` (2: the yaw targets of the left, right foot [rad]),
+  `pelvis_orientation` (3: roll 0, pitch 0 and the mean yaw of the two foot targets,
+  the whole-body IK's pelvis target: the pelvis turns with the feet),
+  `left_foot_pose`, `right_foot_pose` (4: x, y, z, yaw; the desired position of the
   foot reference point and the yaw, world frame; roll = pitch = 0), `left_foot_velocity`,
   `right_foot_velocity` (3: xdot, ydot, zdot), `left_foot_acceleration`,
   `right_foot_acceleration` (3). The reference point is the point of the sole directly below
@@ -73,6 +77,7 @@ the lift-off, a change of step_update re-targets, SSP end lands). Outputs are co
 they apply the same update logic to the current inputs first, so they never lag the state.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,9 +112,9 @@ class SwingFootParams:
     # module docstring: the baselines land closer, the proposed method's Fig. 3(a) changes)
     horizontal_lead_time: float = 0.0
     stance_z: float = 0.0  # m, z of the foot reference point when the foot is on the ground
-    foot_yaw: float = 0.0  # rad, yaw of both feet (held)
+    foot_yaw: float = 0.0  # rad, added to the planned yaw of every landing (0: the plan's)
     # True: the stance foot's yaw target is its measured yaw (input foot_yaws) from the start
-    # of each SSP, and the swing foot turns to foot_yaw; False: both stay at foot_yaw
+    # of each SSP; False: a foot on the ground holds the planned yaw it landed with
     follow_measured_yaw: bool = False
     retarget_lock_time: float = 0.02  # s, no re-targeting when less than this is left of the SSP
     retarget_tolerance: float = 1e-9  # m or s, smaller changes of F_des / T_ssp are ignored
@@ -161,7 +166,8 @@ class _I:
     LAST_T = 23  # time in SSP of the last update during the swing
     HELD_YAW = slice(24, 26)  # yaw target of the left, right foot on the ground
     LIFT_YAW = 26  # yaw target of the swing foot at lift-off
-    SIZE = 27
+    TARGET_YAW = 27  # yaw of its landing (the gait phase's landing yaw + foot_yaw)
+    SIZE = 28
 
 
 def cubic_hermite(p0, v0, p1, v1, t0: float, t1: float, t: float):
@@ -235,7 +241,7 @@ class SwingFootCore:
         x[_I.HELD_L] = [*self.initial_xy[0], p.stance_z]
         x[_I.HELD_R] = [*self.initial_xy[1], p.stance_z]
         x[_I.HELD_YAW] = p.foot_yaw
-        x[_I.LIFT_YAW] = p.foot_yaw
+        x[_I.LIFT_YAW] = x[_I.TARGET_YAW] = p.foot_yaw
         x[_I.T] = 1.0
         return x
 
@@ -282,7 +288,7 @@ class SwingFootCore:
                 o = 10 if x[_I.RIGHT] > 0.5 else 0
                 xy = self.evaluate(x, x[_I.LAST_T])[o : o + 2]
             x[held] = [xy[0], xy[1], p.stance_z]
-            x[_I.HELD_YAW.start + (1 if x[_I.RIGHT] > 0.5 else 0)] = p.foot_yaw
+            x[_I.HELD_YAW.start + (1 if x[_I.RIGHT] > 0.5 else 0)] = x[_I.TARGET_YAW]
             x[_I.ACTIVE] = 0.0
         if follow:  # feet on the ground move to the generator's footholds, rate-limited
             swing_side = phase.left_support if is_ssp else None  # True: the right foot swings
@@ -306,10 +312,15 @@ class SwingFootCore:
             x[_I.ACTIVE], x[_I.RIGHT], x[_I.K] = 1.0, float(right), float(k)
             x[_I.LIFT] = x[held]
             x[_I.LIFT_YAW] = x[_I.HELD_YAW.start + int(right)]
+            x[_I.TARGET_YAW] = phase.landing_yaw + p.foot_yaw
             if p.follow_measured_yaw and foot_yaws is not None:  # the stance foot as it stands
                 require_finite("foot_yaws", foot_yaws)
                 stance = int(not right)
-                x[_I.HELD_YAW.start + stance] = float(foot_yaws[stance])
+                planned = x[_I.HELD_YAW.start + stance]  # may be past +-pi: unwrap to it
+                measured = float(foot_yaws[stance])
+                x[_I.HELD_YAW.start + stance] = measured + 2 * math.pi * round(
+                    (planned - measured) / (2 * math.pi)
+                )
             x[_I.T0], x[_I.S0] = 0.0, 0.0
             x[_I.P0] = x[held][:2]
             x[_I.V0] = 0.0
@@ -375,7 +386,6 @@ class SwingFootCore:
 
         Returns a 20-vector [pose_L, vel_L, acc_L, pose_R, vel_R, acc_R].
         """
-        p = self.params
         out = np.zeros(20)
         out[0:3], out[10:13] = x[_I.HELD_L], x[_I.HELD_R]
         out[3], out[13] = x[_I.HELD_YAW]
@@ -391,14 +401,21 @@ class SwingFootCore:
             z, dz, d2z = self._height(x, s)
             o = 10 if x[_I.RIGHT] > 0.5 else 0
             out[o : o + 3] = [pos[0], pos[1], z]
-            if x[_I.LIFT_YAW] != p.foot_yaw:  # turns from its lift-off yaw (smoothstep in s)
+            yaw0, yaw1 = x[_I.LIFT_YAW], x[_I.TARGET_YAW]
+            if yaw0 != yaw1:  # turns from its lift-off yaw to the landing's (smoothstep in s)
                 u = min(max(s, 0.0), 1.0)
-                out[o + 3] = x[_I.LIFT_YAW] + (p.foot_yaw - x[_I.LIFT_YAW]) * u * u * (3 - 2 * u)
+                out[o + 3] = yaw0 + (yaw1 - yaw0) * u * u * (3 - 2 * u)
             else:
-                out[o + 3] = p.foot_yaw
+                out[o + 3] = yaw1
             out[o + 4 : o + 7] = [vel[0], vel[1], dz * sd]
             out[o + 7 : o + 10] = [acc[0], acc[1], d2z * sd * sd + dz * sdd]
         return out
+
+
+def pelvis_orientation(poses) -> np.ndarray:
+    """(roll, pitch, yaw) of the pelvis target for the feet of ``SwingFootCore.evaluate``
+    (a 20-vector): upright, turned to the mean of the two foot yaws [rad]."""
+    return np.array([0.0, 0.0, 0.5 * (poses[3] + poses[13])])
 
 
 class SwingFootTrajectory(LeafSystem):
@@ -440,6 +457,18 @@ class SwingFootTrajectory(LeafSystem):
             {self._next.ticket()},
         )
         ticket = {self._cache.ticket()}
+        self.DeclareVectorOutputPort(
+            "foot_yaw_targets",
+            2,
+            lambda c, out: out.SetFromVector(self._cache.Eval(c)[[3, 13]]),
+            prerequisites_of_calc=ticket,
+        )
+        self.DeclareVectorOutputPort(
+            "pelvis_orientation",
+            3,
+            lambda c, out: out.SetFromVector(pelvis_orientation(self._cache.Eval(c))),
+            prerequisites_of_calc=ticket,
+        )
         for side, o in (("left", 0), ("right", 10)):
             for name, lo, n in (("pose", 0, 4), ("velocity", 4, 3), ("acceleration", 7, 3)):
                 self.DeclareVectorOutputPort(

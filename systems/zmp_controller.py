@@ -43,9 +43,11 @@ so its fixed point is exactly u / leak and it is stable for any leak dt.
 Ports of `ZmpController`:
 - inputs: `desired_zmp` (2: P_0), `gait_phase` (GAIT_PHASE_SIZE, systems/gait_phase.py),
   `foot_positions` (4: left x, y, right x, y, the sole points below the ankles),
-  `left_foot_wrench`, `right_foot_wrench` (6).
+  `left_foot_wrench`, `right_foot_wrench` (6),
+  `foot_yaws` (2: left, right yaw of the foot targets [rad]; optional, 0 when unconnected).
 - outputs: `left_foot_offset`, `right_foot_offset` (3: dz [m], roll [rad], pitch [rad], to add
-  to the desired foot pose: de_L, de_R; read from the state), `desired_foot_loads`
+  to the desired foot pose: de_L, de_R; read from the state; the admittance tilts about the
+  world's x and y axes, turned into each foot's roll and pitch by its yaw), `desired_foot_loads`
   (7: alpha, f_Lz, tau_Lx, tau_Ly, f_Rz, tau_Rx, tau_Ry; computed on demand).
 """
 
@@ -56,6 +58,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.gait_phase import GAIT_PHASE_SIZE, GaitPhase
+from systems.mpc_horizon import to_axes
 from systems.validation import (
     require_all_finite,
     require_choice,
@@ -250,9 +253,15 @@ class ZmpControllerCore:
         return new
 
     @staticmethod
-    def offsets(x):
-        """de_L, de_R: [dz, roll, pitch] of each foot."""
-        return np.array([-0.5 * x[1], x[2], x[3]]), np.array([0.5 * x[1], x[4], x[5]])
+    def offsets(x, foot_yaws=None):
+        """de_L, de_R: [dz, roll, pitch] of each foot; roll and pitch about the world's x and y
+        axes, or with ``foot_yaws`` (2: left, right [rad]) about each foot's own (its
+        RollPitchYaw angles after its yaw: the world-axis tilt turned by -yaw)."""
+        left, right = np.array([-0.5 * x[1], x[2], x[3]]), np.array([0.5 * x[1], x[4], x[5]])
+        if foot_yaws is not None:
+            for offset, yaw in zip((left, right), foot_yaws, strict=True):
+                offset[1:] = to_axes(float(yaw), offset[1:])
+        return left, right
 
 
 class ZmpController(LeafSystem):
@@ -271,10 +280,11 @@ class ZmpController(LeafSystem):
         self._feet = self.DeclareVectorInputPort("foot_positions", 4)
         self._wl = self.DeclareVectorInputPort("left_foot_wrench", 6)
         self._wr = self.DeclareVectorInputPort("right_foot_wrench", 6)
+        self._yaws = self.DeclareVectorInputPort("foot_yaws", 2)
         self._xd = self.DeclareDiscreteState(self._core.initial_state())
         self.DeclarePeriodicDiscreteUpdateEvent(p.control_period, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        state = {self.xd_ticket()}
+        state = {self.xd_ticket(), self._yaws.ticket()}
         self.DeclareVectorOutputPort(
             "left_foot_offset", 3, lambda c, o: o.SetFromVector(self._offsets(c)[0]), state
         )
@@ -298,7 +308,10 @@ class ZmpController(LeafSystem):
         return context.get_discrete_state(self._xd).get_value()
 
     def _offsets(self, context):
-        return self._core.offsets(self._x(context))
+        yaws = self._yaws.Eval(context) if self._yaws.HasValue(context) else None
+        if yaws is not None and not yaws.any():  # feet not turned: world axes are theirs
+            yaws = None
+        return self._core.offsets(self._x(context), yaws)
 
     def _initialize(self, context, discrete_state):
         x = self._core.initial_state(

@@ -38,7 +38,7 @@ from pydrake.systems.framework import LeafSystem
 
 from systems.capture_point import natural_frequency
 from systems.footstep_mpc import CpMpcPlan, FootstepMpc, declare_plan_state_and_outputs
-from systems.mpc_horizon import MpcHorizon
+from systems.mpc_horizon import MpcHorizon, to_axes
 from systems.validation import require_finite, require_in_range, require_positive
 
 _log = logging.getLogger(__name__)
@@ -143,6 +143,8 @@ class ZmpMpc(FootstepMpc):
         vel = np.asarray(com_velocity, float)
         require_finite("com", com)
         require_finite("com_velocity", vel)
+        com, vel = to_axes(hz.yaw, com), to_axes(hz.yaw, vel)  # the horizon's axes
+        previous = None if previous is None else previous.in_axes(hz.yaw)
         n, m = self.n, self.m
         if hz.s_lower.shape != (n, m, 2) or hz.p_ref.shape != (n, 2):
             raise ValueError(
@@ -172,6 +174,7 @@ class ZmpMpc(FootstepMpc):
             first_landing=hz.first_landing,
             solve_time=times,
             solve_cpu_time=cpu,
+            yaw=hz.yaw,
         )
 
     def predict(self, com, com_velocity, zmp) -> np.ndarray:

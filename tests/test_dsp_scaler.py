@@ -47,7 +47,7 @@ def run_cycle(core, *, error, t_ssp=T_SSP, dsp_samples=100):
 
 def gait(is_ssp, t):
     """gait_phase of SSP 1 (left support) or the DSP after it."""
-    return [1.0 if is_ssp else 0.0, 1.0, t, T_SSP, 0.0, 0.1225, 0.0, -0.1225, 1.0]
+    return [1.0 if is_ssp else 0.0, 1.0, t, T_SSP, 0.0, 0.1225, 0.0, -0.1225, 1.0, 0.0, 0.0]
 
 
 def test_zero_error_gives_nominal_dsp():

@@ -139,7 +139,7 @@ def test_feedforward_keeps_the_same_joints_with_other_names(phase):
         context = system.CreateDefaultContext()
         n = len(spec.actuated_joints)
         system.GetInputPort("desired_state").FixValue(context, np.ones(2 * n))
-        gait = np.array(phase[:2] + [0.0] * 6 + phase[2:])
+        gait = np.array(phase[:2] + [0.0] * 6 + phase[2:] + [0.0, 0.0])
         system.GetInputPort("gait_phase").FixValue(context, gait)
         v = system.GetOutputPort("desired_state").Eval(context)[n:]
         kept.append({TOCABI.actuated_joints[i] for i in np.flatnonzero(v)})

@@ -129,7 +129,7 @@ def test_nominal_step_without_disturbance_mpc_nominals():
     t = 0.25
     xi_t = np.array([-0.02, -0.08])  # MPC's end-of-SSP CP; b_nom = xi_T - F_nom
     xi = F0 + (xi_t - F0) * math.exp(-OMEGA * (T_NOM - t))  # consistent with eq. (3)
-    gait = [1.0, 1.0, t, T_NOM, *F0, *FREF, LEFT]
+    gait = [1.0, 1.0, t, T_NOM, *F0, *FREF, LEFT, 0.0, 0.0]
     x = core.update(
         core.initial_state(),
         capture_point=xi,
@@ -177,7 +177,7 @@ def test_time_never_below_elapsed_plus_minimum():
 
 def test_failure_keeps_previous_step_and_flags_status():
     core = SteppingCore(params=SteppingParams(), omega=OMEGA, nominal_ssp_time=T_NOM)
-    gait = [1.0, 1.0, 0.2, T_NOM, *F0, *FREF, LEFT]
+    gait = [1.0, 1.0, 0.2, T_NOM, *F0, *FREF, LEFT, 0.0, 0.0]
     kw = dict(step_displacement=np.zeros(2), cp_end_of_ssp=np.array([0.0, 0.0]))
     x1 = core.update(core.initial_state(), capture_point=F0 + [0.0, -0.03], gait_phase=gait, **kw)
     assert x1[8] == 0.0
@@ -189,7 +189,7 @@ def test_failure_keeps_previous_step_and_flags_status():
     assert int(x2[8]) & int(STATUS_FALLBACK)
     np.testing.assert_array_equal(x2[0:8], x1[0:8])
     # a new step with no previous solution falls back to the nominal one
-    gait2 = [1.0, 2.0, 0.2, T_NOM, *FREF, *F0, RIGHT]
+    gait2 = [1.0, 2.0, 0.2, T_NOM, *FREF, *F0, RIGHT, 0.0, 0.0]
     x3 = core.update(x2, capture_point=FREF + [-0.05, 0.03], gait_phase=gait2, **kw)
     assert int(x3[8]) & int(STATUS_FALLBACK)
     np.testing.assert_allclose(x3[0:3], [*F0, T_NOM])
@@ -199,7 +199,7 @@ def test_failure_keeps_previous_step_and_flags_status():
 def test_push_beyond_offset_bounds_relaxes_b_and_saturates_step():
     core = SteppingCore(params=SteppingParams(), omega=OMEGA, nominal_ssp_time=T_NOM)
     qp = core.qp
-    gait = [1.0, 1.0, 0.2, T_NOM, *F0, *FREF, LEFT]
+    gait = [1.0, 1.0, 0.2, T_NOM, *F0, *FREF, LEFT, 0.0, 0.0]
     xi = F0 + [-0.5, 0.0]  # far more than F and b bounds can absorb in one step
     x = core.update(
         core.initial_state(),
@@ -222,12 +222,12 @@ def test_dsp_gives_nominal_of_upcoming_step_and_releases_the_freeze():
     x = core.update(
         core.initial_state(),
         capture_point=F0 + [-0.04, -0.05],
-        gait_phase=[1.0, 1.0, 0.55, T_NOM, *F0, *FREF, LEFT],
+        gait_phase=[1.0, 1.0, 0.55, T_NOM, *F0, *FREF, LEFT, 0.0, 0.0],
         **kw,
     )
     assert x[9] == 1.0  # frozen in the last t_freeze of SSP 1
     # DSP after SSP 1: F0 and F_ref,1 now describe SSP 2 (support on the landed right foot)
-    dsp = [0.0, 1.0, 0.05, T_NOM, *FREF, *F0, LEFT]
+    dsp = [0.0, 1.0, 0.05, T_NOM, *FREF, *F0, LEFT, 0.0, 0.0]
     x = core.update(x, capture_point=FREF + [0.0, 0.05], gait_phase=dsp, **kw)
     assert x[9] == 0.0 and x[8] == 0.0 and x[10] == 2.0
     np.testing.assert_allclose(x[0:3], [*(F0 + kw["step_displacement"]), T_NOM])
@@ -244,7 +244,7 @@ def test_a_right_support_ssp_mirrors_the_left_support_one():
         mirror = np.array([1.0, side])  # y -> -y for the right support foot
         f0, fref = mirror * F0, mirror * FREF
         core = SteppingCore(params=SteppingParams(), omega=OMEGA, nominal_ssp_time=T_NOM)
-        gait = [1.0, 1.0, 0.2, T_NOM, *f0, *fref, side]
+        gait = [1.0, 1.0, 0.2, T_NOM, *f0, *fref, side, 0.0, 0.0]
         xi = f0 + mirror * [-0.02, 0.14]  # outside the support foot, away from the swing side
         x = core.update(core.initial_state(), capture_point=xi, gait_phase=gait, **kw)
         out[side] = x, core.qp.last_lower, core.qp.last_upper
@@ -260,7 +260,7 @@ def test_a_right_support_ssp_mirrors_the_left_support_one():
 
 def test_disabled_gives_plan_step_and_nominal_time():
     core = SteppingCore(params=SteppingParams(), omega=OMEGA, nominal_ssp_time=T_NOM, enabled=False)
-    gait = [1.0, 1.0, 0.3, 0.55, *F0, *FREF, LEFT]
+    gait = [1.0, 1.0, 0.3, 0.55, *F0, *FREF, LEFT, 0.0, 0.0]
     x = core.update(
         core.initial_state(),
         capture_point=F0 + [-0.2, 0.0],
@@ -281,7 +281,7 @@ class _PushedSsp(LeafSystem):
         self.DeclareVectorOutputPort("capture_point", 2, self._cp)
 
     def _gait(self, context, out: BasicVector):
-        out.SetFromVector([1.0, 1.0, context.get_time(), T_NOM, *F0, *FREF, LEFT])
+        out.SetFromVector([1.0, 1.0, context.get_time(), T_NOM, *F0, *FREF, LEFT, 0.0, 0.0])
 
     def _cp(self, context, out: BasicVector):
         t = context.get_time()
@@ -357,7 +357,7 @@ def test_params_validate_names_field():
         core.update(
             core.initial_state(),
             capture_point=[np.nan, 0.0],
-            gait_phase=[1.0, 1.0, 0.2, T_NOM, *F0, *FREF, LEFT],
+            gait_phase=[1.0, 1.0, 0.2, T_NOM, *F0, *FREF, LEFT, 0.0, 0.0],
             step_displacement=np.zeros(2),
             cp_end_of_ssp=np.zeros(2),
         )

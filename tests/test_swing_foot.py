@@ -16,7 +16,7 @@ FEET = np.concatenate([LEFT0, RIGHT0])
 
 def gait(t, k=1, T=0.6, ssp=True, fref=(0.0, -0.1225), side=LEFT):
     """gait_phase of SSP k (default: left support, the right foot swings to fref)."""
-    return np.array([1.0 if ssp else 0.0, k, t, T, 0.0, side * 0.1225, *fref, side])
+    return np.array([1.0 if ssp else 0.0, k, t, T, 0.0, side * 0.1225, *fref, side, 0.0, 0.0])
 
 
 def run_swing(core, schedule, n_end):
@@ -178,7 +178,7 @@ class _ScriptedGait(LeafSystem):
         t_init, t_ssp, t_dsp = self._t
         t = context.get_time()
         if t < t_init:
-            out.SetFromVector([0, 0, t, t_ssp, 0, 0.1225, 0, -0.1225, 0])
+            out.SetFromVector([0, 0, t, t_ssp, 0, 0.1225, 0, -0.1225, 0, 0, 0])
             return
         k, tau = divmod(t - t_init, t_ssp + t_dsp)
         k = int(k) + 1
@@ -186,7 +186,7 @@ class _ScriptedGait(LeafSystem):
         side = LEFT if k % 2 == 1 else RIGHT  # SSP 1: left support
         sup_y = side * 0.1225
         t_in = tau if ssp else tau - t_ssp
-        out.SetFromVector([float(ssp), k, t_in, t_ssp, 0, sup_y, 0, -sup_y, side])
+        out.SetFromVector([float(ssp), k, t_in, t_ssp, 0, sup_y, 0, -sup_y, side, 0.0, 0.0])
 
 
 @pytest.mark.slow

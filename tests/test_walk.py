@@ -1,10 +1,11 @@
 """TOCABI walks where it is told (examples/walk.py, examples/scenarios/walk.yaml).
 
 Physical tests (slow): undisturbed walks forward (0.1 and 0.2 m per step), backward (0.1 m),
-sideways (0.05 m) and in place with the right foot first; every landing within 10 mm and
-0.02 rad of the stepping controller's F_des and the end within 2 cm of the footstep planner's
-plan. Short form: 4 steps after a shorter standing start; CPSTEP_FULL=1: the 14-step walks.
-The LIPM twin is built from the same gait and must get the same footholds.
+sideways (0.05 m), turning in place (0.1 rad per step) and in place with the right foot first;
+every landing within 10 mm of the stepping controller's F_des and 0.02 rad of the planned
+orientation, and the end within 2 cm and 0.02 rad of the footstep planner's plan. Short
+form: 4 steps after a shorter standing start; CPSTEP_FULL=1: the 14-step walks. The LIPM twin
+is built from the same gait and must get the same footholds.
 """
 
 import re
@@ -13,7 +14,7 @@ import runpy
 import numpy as np
 import pytest
 
-from diagrams.lipm_walking import LipmScenario, make_lipm_walking_diagram
+from diagrams.lipm_walking import LipmScenario, make_lipm_walking_diagram, simulate_lipm
 from diagrams.methods import NoStepping
 from diagrams.walking import build_walking_simulation, simulate_walking
 from diagrams.walking_report import measured_feet, summarise, walk_end
@@ -26,6 +27,7 @@ WALKS = {  # name: gait fields
     "forward 0.2 m per step": {"velocity_x": 0.2 / PERIOD},
     "backward 0.1 m per step": {"velocity_x": -0.1 / PERIOD},
     "left 0.05 m per step": {"velocity_y": 0.05 / PERIOD},
+    "turning 0.1 rad per step": {"yaw_rate": 0.1 / PERIOD},
     "in place, right foot first": {"first_support": "right"},
 }
 LANDING_TOLERANCE = 0.010  # m, each landing from F_des
@@ -63,9 +65,11 @@ def test_walks_where_told_and_lands_on_the_plan(name, full_run):
     assert end["position_error"] <= END_TOLERANCE, end
     assert end["yaw_error"] <= ORIENTATION_TOLERANCE, end
     # it walked: the end is where the velocity command puts it, not where it started
-    v = np.array([scenario.gait.velocity_x, scenario.gait.velocity_y])
-    travel = v * PERIOD * (scenario.gait.n_steps - 1)
-    np.testing.assert_allclose(end["planned_position"], travel, atol=1e-9)
+    g = scenario.gait
+    if g.yaw_rate == 0.0:
+        travel = np.array([g.velocity_x, g.velocity_y]) * PERIOD * (g.n_steps - 1)
+        np.testing.assert_allclose(end["planned_position"], travel, atol=1e-9)
+    assert end["planned_yaw"] == pytest.approx(g.yaw_rate * PERIOD * (g.n_steps - 1), abs=1e-12)
 
 
 @pytest.mark.slow
@@ -90,8 +94,10 @@ def test_fig3a_push_while_walking_forward_is_survived_by_stepping_and_not_withou
     assert not outcome.survived, str(outcome)
 
 
-@pytest.mark.parametrize("name", ["forward 0.1 m per step", "left 0.05 m per step"])
-def test_lipm_twin_gets_the_whole_body_footholds(name):
+@pytest.mark.parametrize(
+    "name", ["forward 0.1 m per step", "left 0.05 m per step", "turning 0.1 rad per step"]
+)
+def test_lipm_twin_gets_the_whole_body_footholds_and_walks_them(name):
     wb = walk_scenario(WALKS[name], full=True)
     lipm = LipmScenario(gait=wb.gait, pattern=wb.pattern)
     schedules = []
@@ -102,9 +108,13 @@ def test_lipm_twin_gets_the_whole_body_footholds(name):
         gen = diagram.GetSubsystemByName("pattern_generator")
         schedules.append(gen.core.initial_state().schedule)
     a, b = schedules
-    for field in ("support_side", "support_pos", "landing_pos", "lift_pos", "t_ssp"):
+    fields = ("support_side", "support_pos", "landing_pos", "lift_pos", "t_ssp")
+    for field in fields + ("support_yaw", "landing_yaw", "lift_yaw"):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field), err_msg=field)
-    assert a.landing_pos[-2, 0 if "forward" in name else 1] > 0.5  # the plan does walk
+    moved = np.abs(np.r_[a.landing_pos[-2], a.landing_yaw[-2]])
+    assert moved.max() > 0.5  # the plan does walk (or turn)
+    result = simulate_lipm(lipm)  # and the LIPM twin walks it
+    assert result.survived, name
 
 
 @pytest.mark.parametrize(
@@ -112,6 +122,7 @@ def test_lipm_twin_gets_the_whole_body_footholds(name):
     [
         ("velocity_x", 0.3, "[-0.277778, 0.277778]"),  # 0.27 m per step > max_step_length
         ("velocity_y", -0.08, "[-0.0722222, 0.0722222]"),  # feet closer than min_foot_spacing
+        ("yaw_rate", 0.25, "[-0.222222, 0.222222]"),  # 0.225 rad per step > max_step_yaw
     ],
 )
 def test_planner_refuses_velocities_beyond_tocabis_limits(field, value, allowed):

@@ -268,7 +268,9 @@ def test_feedforward_mask_drops_the_stance_ankles():
     )
 
     def kept(mode, phase):  # phase: SSP flag, SSP index, support side
-        mask = feedforward_mask(mode, np.array(phase[:2] + [0.0] * 6 + phase[2:]), joints)
+        mask = feedforward_mask(
+            mode, np.array(phase[:2] + [0.0] * 6 + phase[2:] + [0.0, 0.0]), joints
+        )
         return {n for n, m in zip(names, mask, strict=True) if m > 0.5}
 
     legs = {n for n in names if n[2:].startswith(("Hip", "Knee", "Ankle"))}

@@ -17,11 +17,15 @@ from systems.zmp_controller import (
 M, G = 95.6, 9.81
 LEFT, RIGHT = np.array([0.01, 0.1225]), np.array([-0.02, -0.1225])
 FEET = np.concatenate([LEFT, RIGHT])
-DSP = np.array([0.0, 4, 0.1, 0.6, 0.0, 0.1225, 0.0, -0.1225, -1.0])  # DSP after SSP 4
-SSP_LEFT = np.array([1.0, 5, 0.2, 0.6, 0.0, 0.1225, 0.0, -0.1225, 1.0])  # SSP 5: left support
-SSP_RIGHT = np.array([1.0, 4, 0.2, 0.6, 0.0, -0.1225, 0.0, 0.1225, -1.0])  # SSP 4: right support
+DSP = np.array([0.0, 4, 0.1, 0.6, 0.0, 0.1225, 0.0, -0.1225, -1.0, 0.0, 0.0])  # DSP after SSP 4
+SSP_LEFT = np.array(
+    [1.0, 5, 0.2, 0.6, 0.0, 0.1225, 0.0, -0.1225, 1.0, 0.0, 0.0]
+)  # SSP 5: left support
+SSP_RIGHT = np.array(
+    [1.0, 4, 0.2, 0.6, 0.0, -0.1225, 0.0, 0.1225, -1.0, 0.0, 0.0]
+)  # SSP 4: right support
 # SSP 5 of a walk with first_support: right (odd SSPs are right support)
-SSP_RIGHT_ODD = np.array([1.0, 5, 0.2, 0.6, 0.0, -0.1225, 0.0, 0.1225, -1.0])
+SSP_RIGHT_ODD = np.array([1.0, 5, 0.2, 0.6, 0.0, -0.1225, 0.0, 0.1225, -1.0, 0.0, 0.0])
 H = 0.1585
 
 DT = 0.0005  # [s] the default control period of the ZMP controller
