@@ -77,6 +77,14 @@ WHOLEBODY_QUICK_COMMAND = (
 # to the walk's end).
 # fingerprint -> commit; the two commits' LIPM blocks compute the same values (the changes
 # between them were checked bit-identical on the LIPM Fig. 3(a) / 4(a) runs)
+# the pushed forward walk (examples/scenarios/push_while_walking.yaml): fingerprint -> commit
+WALK_QUICK_SOURCES: dict = {}
+WALK_QUICK_STEM = "dp_wholebody_walk_quick_p70"
+WALK_QUICK_COMMAND = (
+    ".venv/bin/python examples/disturbance_polygon.py --backend wholebody "
+    "--scenario examples/scenarios/push_while_walking.yaml --setting quick --cases p70 "
+    f"--methods proposed,no_stepping --out results/{WALK_QUICK_STEM}"
+)
 LIPM_SOURCES = {"93edc9328df21aea": "c5f546f", "6b33b3222ca78597": "3066947"}
 # The LIPM paper grids on earlier code (the condensed CP-MPC, dF_1 pinned to F_fix in the
 # frozen window), areas in (N s)^2 as quoted in README.md of commits d98f30f (70 % left),
@@ -723,6 +731,54 @@ def lipm_sections(results_dir: Path) -> list[str]:
     )
 
 
+def walking_section(sweeps: dict, prefix: str) -> list[str]:
+    """The quick-setting polygon of the forward walk (0.1 m per step), beside the walk in
+    place's quick polygon of the same case when it is committed."""
+    walk = sweeps.get(WALK_QUICK_STEM)
+    title = "## Whole body, quick setting: pushed while walking forward"
+    if walk is None:
+        return [title, "", "Not swept yet; this command runs it:", "", "```bash",
+                WALK_QUICK_COMMAND, "```", ""]  # fmt: skip
+    in_place = fig3b_grid(sweeps, prefix, "quick").get("p70")
+    named = [
+        f"commit {WALK_QUICK_SOURCES[f]} (code fingerprint {f})"
+        if f in WALK_QUICK_SOURCES
+        else f"code fingerprint {f}"
+        for f in walk.fingerprints
+    ]
+    out = [
+        title,
+        "",
+        "The walk of `examples/scenarios/push_while_walking.yaml`: 0.1 m per step forward with "
+        "the footholds on the world plan ([decisions.md](decisions.md#walking-where-told)), "
+        f"pushed at SSP 5 (left support) with 70 % of the SSP left. Trials from "
+        f"{joined(named)}; {setting_text(walk)}. {provenance(walk)} Written by `"
+        f"{WALK_QUICK_COMMAND}`.",
+        "",
+    ]
+    rows, header = [], ["method", "area, walking forward"]
+    if in_place is not None:
+        header.append("area, walking in place (above)")
+    for m in walk.methods:
+        row = [METHOD_LABELS.get(m, m), f"{walk.areas[(m, 'p70')]:.0f}"]
+        if in_place is not None:
+            area = in_place.areas.get((m, "p70"))
+            row.append("n/a" if area is None else f"{area:.0f}")
+        rows.append(row)
+    if {"proposed", "no_stepping"} <= set(walk.methods):
+        base = walk.areas[("no_stepping", "p70")]
+        row = ["proposed over no stepping", pct(walk.areas[("proposed", "p70")], base)]
+        if in_place is not None and ("proposed", "p70") in in_place.areas:
+            row.append(
+                pct(in_place.areas[("proposed", "p70")], in_place.areas[("no_stepping", "p70")])
+            )
+        rows.append(row)
+    out += table(header, rows) + [""]
+    spec = [([METHOD_LABELS.get(m, m)], m, "p70") for m in walk.methods]
+    out += vertex_table(walk, (["method"], spec)) + [""]
+    return out
+
+
 def render(results_dir: Path = RESULTS) -> str:
     """The text of docs/results.md for the sweeps in ``results_dir``."""
     out = [
@@ -747,6 +803,7 @@ def render(results_dir: Path = RESULTS) -> str:
     out += quick_sections(
         wholebody, "dp_wholebody_", "Whole body, quick setting", WHOLEBODY_QUICK_COMMAND
     )
+    out += walking_section(wholebody, "dp_wholebody_")
     out += lipm_sections(results_dir)
     return "\n".join(out).rstrip() + "\n"
 

@@ -38,12 +38,19 @@ class DesiredAcceleration(LeafSystem):
         if int(span) < 1:
             raise ValueError(f"DesiredAcceleration span = {span}: must be >= 1 tick")
         self._n, self._dt, self._m = int(n), float(period), int(span)
-        self._legs = {True: np.asarray(right_leg, int), False: np.asarray(left_leg, int)}
+        left, right = np.asarray(left_leg, int), np.asarray(right_leg, int)
+        self._joints = np.concatenate([left, right])  # the leg joints whose q_des is kept
+        self._nl = len(self._joints)
+        # per swinging leg: (its actuator indices, its columns among the kept joints)
+        self._legs = {
+            True: (right, np.arange(len(left), self._nl)),
+            False: (left, np.arange(len(left))),
+        }
         self.DeclareVectorInputPort("desired_state", 2 * self._n)
         self._gait = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
-        # state: [q(k-1) .. q(k-2m) (2 m n), acceleration (n), swinging side (1: right,
-        # -1: left, 0: none), ticks of this swing so far]
-        self._h = 2 * self._m * self._n
+        # state: [leg joints' q(k-1) .. q(k-2m) (2 m n_legs), acceleration (n), swinging side
+        # (1: right, -1: left, 0: none), ticks of this swing so far]
+        self._h = 2 * self._m * self._nl
         self._xd = self.DeclareDiscreteState(self._h + self._n + 2)
         # unrestricted, as the IK's memory store: computed from the context before any update
         # of this instant, so it reads the q_des the plant steps with (a discrete update would
@@ -56,10 +63,10 @@ class DesiredAcceleration(LeafSystem):
         output.SetFromVector(x[self._h : self._h + self._n])
 
     def _update(self, context, state) -> EventStatus:
-        n, m, h = self._n, self._m, self._h
+        n, m, h, nl = self._n, self._m, self._h, self._nl
         x = context.get_discrete_state(self._xd).get_value()
-        q = self.get_input_port(0).Eval(context)[:n]
-        history = np.concatenate([q, x[: h - n]])  # q(k), q(k-1), .., q(k-2m+1)
+        q = self.get_input_port(0).Eval(context)[self._joints]  # the legs' q_des
+        history = np.concatenate([q, x[: h - nl]])  # q(k), q(k-1), .., q(k-2m+1)
         phase = GaitPhase.from_vector(self._gait.Eval(context))
         a = np.zeros(n)
         side, ticks = 0.0, 0.0
@@ -68,10 +75,10 @@ class DesiredAcceleration(LeafSystem):
             side = 1.0 if right else -1.0
             ticks = x[h + n + 1] + 1.0 if x[h + n] == side else 1.0
             if ticks > 2 * m:
-                legs = self._legs[right]
-                q_m = x[(m - 1) * n : m * n]  # q(k-m)
-                q_2m = x[(2 * m - 1) * n : 2 * m * n]  # q(k-2m)
-                a[legs] = (q[legs] - 2.0 * q_m[legs] + q_2m[legs]) / (m * self._dt) ** 2
+                legs, cols = self._legs[right]
+                q_m = x[(m - 1) * nl : m * nl]  # q(k-m)
+                q_2m = x[(2 * m - 1) * nl : 2 * m * nl]  # q(k-2m)
+                a[legs] = (q[cols] - 2.0 * q_m[cols] + q_2m[cols]) / (m * self._dt) ** 2
         state.get_mutable_discrete_state(self._xd).SetFromVector(
             np.concatenate([history, a, [side, ticks]])
         )
