@@ -78,7 +78,7 @@ WHOLEBODY_QUICK_COMMAND = (
 # fingerprint -> commit; the two commits' LIPM blocks compute the same values (the changes
 # between them were checked bit-identical on the LIPM Fig. 3(a) / 4(a) runs)
 # the pushed forward walk (examples/scenarios/push_while_walking.yaml): fingerprint -> commit
-WALK_QUICK_SOURCES: dict = {}
+WALK_QUICK_SOURCES = {"2cd582c0ca85a75e": "3bdbdc8"}
 WALK_QUICK_STEM = "dp_wholebody_walk_quick_p70"
 WALK_QUICK_COMMAND = (
     ".venv/bin/python examples/disturbance_polygon.py --backend wholebody "
