@@ -182,9 +182,9 @@ class DspScaler(LeafSystem):
         self.core = DspScalerCore(params=params, nominal_dsp_time=nominal_dsp_time, enabled=enabled)
         self._state = self.DeclareDiscreteState(self.core.initial_state())
         self._enabled = self.DeclareNumericParameter(BasicVector([1.0 if enabled else 0.0]))
-        self._opt = self.DeclareVectorInputPort("optimal_step", 5).get_index()
-        self._fix = self.DeclareVectorInputPort("step_update", 3).get_index()
-        self._phase = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE).get_index()
+        self._opt = self.DeclareVectorInputPort("optimal_step", 5)
+        self._fix = self.DeclareVectorInputPort("step_update", 3)
+        self._phase = self.DeclareVectorInputPort("gait_phase", GAIT_PHASE_SIZE)
         self.DeclarePeriodicDiscreteUpdateEvent(params.update_period, 0.0, self._update)
         tickets = {
             self.discrete_state_ticket(self._state),
@@ -208,9 +208,9 @@ class DspScaler(LeafSystem):
     def _update(self, context, discrete_state):
         new = self.core.update(
             context.get_discrete_state(self._state).value(),
-            optimal_step=self.get_input_port(self._opt).Eval(context),
-            step_update=self.get_input_port(self._fix).Eval(context),
-            gait_phase=self.get_input_port(self._phase).Eval(context),
+            optimal_step=self._opt.Eval(context),
+            step_update=self._fix.Eval(context),
+            gait_phase=self._phase.Eval(context),
             enabled=self.is_enabled(context),
         )
         discrete_state.get_mutable_vector(self._state).SetFromVector(new)

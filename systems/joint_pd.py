@@ -313,18 +313,16 @@ class GravityCompensation(LeafSystem):
         super().__init__()
         self.core = GravityCompensationCore(plant=plant, **core_kwargs)
         self._nq = plant.num_positions()
-        self.DeclareVectorInputPort("state", plant.num_multibody_states())
-        self.DeclareVectorInputPort("support_shares", max(1, len(self.core.foot_frames)))
-        self.DeclareVectorInputPort("com_acceleration", 3)
-        self.DeclareVectorInputPort("joint_accelerations", plant.num_actuated_dofs())
+        self._ports = [  # state, then the optional inputs in the order calc takes them
+            self.DeclareVectorInputPort("state", plant.num_multibody_states()),
+            self.DeclareVectorInputPort("support_shares", max(1, len(self.core.foot_frames))),
+            self.DeclareVectorInputPort("com_acceleration", 3),
+            self.DeclareVectorInputPort("joint_accelerations", plant.num_actuated_dofs()),
+        ]
         self.DeclareVectorOutputPort("actuation", plant.num_actuated_dofs(), self._calc)
 
     def _calc(self, context, output):
-        x = self.get_input_port(0).Eval(context)
-        shares_port = self.get_input_port(1)
-        shares = shares_port.Eval(context) if shares_port.HasValue(context) else None
-        acc_port = self.get_input_port(2)
-        acc = acc_port.Eval(context) if acc_port.HasValue(context) else None
-        qdd_port = self.get_input_port(3)
-        qdd = qdd_port.Eval(context) if qdd_port.HasValue(context) else None
+        state, *optional = self._ports
+        x = state.Eval(context)
+        shares, acc, qdd = (p.Eval(context) if p.HasValue(context) else None for p in optional)
         output.SetFromVector(self.core.calc(x[: self._nq], shares, acc, qdd))

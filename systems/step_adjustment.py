@@ -500,7 +500,7 @@ class SteppingController(LeafSystem):
         )
         self._state = self.DeclareDiscreteState(self.core.initial_state())
         self._in = {
-            name: self.DeclareVectorInputPort(name, size).get_index()
+            name: self.DeclareVectorInputPort(name, size)  # the port (one lookup per tick less)
             for name, size in (
                 ("capture_point", 2),
                 ("gait_phase", GAIT_PHASE_SIZE),
@@ -529,9 +529,9 @@ class SteppingController(LeafSystem):
 
     def _update(self, context, discrete_state):
         def read(name):
-            return self.get_input_port(self._in[name]).Eval(context)
+            return self._in[name].Eval(context)
 
-        offset = self.get_input_port(self._in["plan_cp_offset"])
+        offset = self._in["plan_cp_offset"]
         new = self.core.update(
             context.get_discrete_state(self._state).value(),
             capture_point=read("capture_point"),
