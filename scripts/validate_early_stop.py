@@ -3,6 +3,8 @@
     .venv/bin/python scripts/validate_early_stop.py --backend lipm --trials 200
     .venv/bin/python scripts/validate_early_stop.py --backend wholebody --trials 200
     .venv/bin/python scripts/validate_early_stop.py --backend lipm --report   # no new trials
+    .venv/bin/python scripts/validate_early_stop.py --backend lipm --report \
+        --out results/early_stop_lipm --fingerprint 7b1a5c24bf701298   # the committed trials
 
 Each trial is run once to the end of the walk (without early stop) with the backend's
 recovery criterion (sweeps.early_stop) watching in observe mode: the run gives the
@@ -208,6 +210,11 @@ def main(argv=None) -> int:
     p.add_argument("--out", type=Path, default=None, help="CSV stem (default out/early_stop_B)")
     p.add_argument("--paired", action="store_true", help="also run each trial early-stopped")
     p.add_argument("--report", action="store_true", help="only print the report of the CSV")
+    p.add_argument(
+        "--fingerprint",
+        default=None,
+        help="with --report: the rows of this code fingerprint (default: the current code's)",
+    )
     args = p.parse_args(argv)
     if args.trials < 1:
         p.error(f"--trials = {args.trials}: must be >= 1")
@@ -217,7 +224,9 @@ def main(argv=None) -> int:
     crit = backend.early_stop_criterion
     fingerprint = sweep_fingerprint(backend, early_stop=crit)
     path = out.with_suffix(".csv")
-    rows = read_done(path, fingerprint)
+    if args.fingerprint is not None and not args.report:
+        p.error("--fingerprint: only with --report (new trials run on the current code)")
+    rows = read_done(path, args.fingerprint or fingerprint)
     if args.report:
         report(rows, args.backend)
         return 0

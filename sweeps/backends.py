@@ -103,9 +103,9 @@ class LipmBackend(ScenarioBackend):
         "early_stop_time",
     )
     early_stop_criterion = LIPM_EARLY_STOP
-    # off by default until 200 near-limit trials pass (docs/decisions.md, "Early stop": 131
-    # passed without a flip); --early-stop on runs it
-    early_stop_validated = False
+    # on by default: 200 near-limit trials without a flip (results/early_stop_lipm.csv,
+    # docs/decisions.md, "Early stop"); --early-stop off runs every trial to the walk's end
+    early_stop_validated = True
 
     def __init__(self, *, scenario=None, scenario_path: str | None = None, push_duration=0.2):
         super().__init__()

@@ -137,3 +137,23 @@ def test_validation_report_counts_flips_and_time_saved(capsys):
     )
     assert "60 s full length, 30 s after the decisions = 50.0 % saved" in text
     assert "flip: proposed p70 0.0 deg 40.0 N s" in text
+
+
+def test_a_backend_stops_early_by_default_only_with_200_near_limit_trials_and_no_flip():
+    """The default follows the committed validation (scripts/validate_early_stop.py): the LIPM
+    backend's 200 near-limit trials (results/early_stop_lipm.csv) without a flip; the whole
+    body has no such record and stays off."""
+    import csv
+    from pathlib import Path
+
+    from sweeps.backends import LipmBackend
+    from sweeps.wholebody import WholeBodyBackend
+
+    path = Path(__file__).resolve().parents[1] / "results" / "early_stop_lipm.csv"
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    flips = [r for r in rows if r["survived_full"] != r["survived_early"]]
+    assert len(rows) >= 200 and not flips and all(r["flip"] == "0" for r in rows)
+    assert {r["backend"] for r in rows} == {"lipm"}
+    assert LipmBackend.early_stop_validated
+    assert not WholeBodyBackend.early_stop_validated

@@ -372,7 +372,7 @@ def test_early_stop_option_and_fingerprint():
     with pytest.raises(ValueError, match="sweep.bracket_margin"):
         dataclasses.replace(SPEC, bracket_margin=-0.1).validate()
     lipm = LipmBackend.__new__(LipmBackend)  # the class defaults only, no scenario needed
-    assert lipm.early_stop_params(None) is None  # not validated to 200 trials: off by default
+    assert lipm.early_stop_params(None) is LIPM_EARLY_STOP  # validated: on by default
     assert lipm.early_stop_params(True) is LIPM_EARLY_STOP
     assert lipm.early_stop_params(False) is None
     # rows with and without early stop never share a fingerprint
