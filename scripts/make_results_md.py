@@ -75,8 +75,6 @@ WHOLEBODY_QUICK_COMMAND = (
 # The code the committed LIPM results come from (its trials carry this fingerprint): the CP
 # form of the CP-MPC, dF_1 free in the frozen window, early stop off (a survived trial runs
 # to the walk's end).
-# fingerprint -> commit; the two commits' LIPM blocks compute the same values (the changes
-# between them were checked bit-identical on the LIPM Fig. 3(a) / 4(a) runs)
 # the pushed forward walk (examples/scenarios/push_while_walking.yaml): fingerprint -> commit
 WALK_QUICK_SOURCES = {"2cd582c0ca85a75e": "3bdbdc8"}
 WALK_QUICK_STEM = "dp_wholebody_walk_quick_p70"
@@ -85,7 +83,19 @@ WALK_QUICK_COMMAND = (
     "--scenario examples/scenarios/push_while_walking.yaml --setting quick --cases p70 "
     f"--methods proposed,no_stepping --out results/{WALK_QUICK_STEM}"
 )
+# fingerprint -> commit; the two commits' LIPM blocks compute the same values (the changes
+# between them were checked bit-identical on the LIPM Fig. 3(a) / 4(a) runs)
 LIPM_SOURCES = {"93edc9328df21aea": "c5f546f", "6b33b3222ca78597": "3066947"}
+# later LIPM grids: fingerprint -> (commit, what differs from the code of LIPM_SOURCES)
+LIPM_LATER_SOURCES = {
+    "018dddef4cfb6566": (
+        "e707556",
+        "method 3 at the published K = 1.4 / 1.3 (the grids above: 2.2) and early stop on "
+        "(the LIPM's default since its 200-trial validation: a survived trial ends once "
+        "recovered; no outcome changed in those trials: [decisions.md]"
+        '(decisions.md#disturbance-polygons), "Early stop")',
+    )
+}
 # The LIPM paper grids on earlier code (the condensed CP-MPC, dF_1 pinned to F_fix in the
 # frozen window), areas in (N s)^2 as quoted in README.md of commits d98f30f (70 % left),
 # ddfd857 (30 % left) and fa81bef (50 % left, Fig. 4(b)); their trial CSVs were not committed.
@@ -682,15 +692,24 @@ def lipm_sections(results_dir: Path) -> list[str]:
             "```",
             "",
         ]
-    fingerprints = sorted({f for sweep in sweeps.values() for f in sweep.fingerprints})
+    everything = sorted({f for sweep in sweeps.values() for f in sweep.fingerprints})
+    later = [f for f in everything if f in LIPM_LATER_SOURCES]
+    fingerprints = [f for f in everything if f not in LIPM_LATER_SOURCES]
+    stems: dict[str, list[str]] = {}  # fingerprint -> CSVs, in the sweeps' order
+    for sweep in sweeps.values():
+        for f in sweep.fingerprints:
+            stems.setdefault(f, []).append(f"`results/{sweep.stem}.csv`")
+    later_text = "".join(
+        f" {', '.join(stems[f])} come{'s' if len(stems[f]) == 1 else ''} from the code of commit "
+        f"{LIPM_LATER_SOURCES[f][0]} (code fingerprint {f}): the same blocks with "
+        f"{LIPM_LATER_SOURCES[f][1]}."
+        for f in later
+    )
     if fingerprints and all(f in LIPM_SOURCES for f in fingerprints):
-        stems: dict[str, list[str]] = {}  # fingerprint -> CSVs, in the sweeps' order
-        for sweep in sweeps.values():
-            for f in sweep.fingerprints:
-                stems.setdefault(f, []).append(f"`results/{sweep.stem}.csv`")
         named = [
             f"commit {LIPM_SOURCES[f]} ({', '.join(csvs)}, code fingerprint {f})"
             for f, csvs in stems.items()
+            if f in LIPM_SOURCES
         ]
         source = "The LIPM trials come from the code of " + " and of ".join(named)
         if len(set(fingerprints)) > 1:
@@ -706,7 +725,7 @@ def lipm_sections(results_dir: Path) -> list[str]:
         "[dF_1 in the frozen window](decisions.md#df_1-in-the-frozen-window)), early stop "
         "off (the default: a survived trial runs to the walk's end). "
         'Beside each of their figures stand the paper\'s and, as "earlier code", the areas '
-        f"of the same grids on {PREVIOUS_LIPM_SOURCE}.",
+        f"of the same grids on {PREVIOUS_LIPM_SOURCE}.{later_text}",
         "",
         *findings(grid3, fig4b),
     ]
