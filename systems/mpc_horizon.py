@@ -97,9 +97,9 @@ class SupportGeometry:
 
     def foot_box(self, ankle, *, margins: bool = True, yaw: float = 0.0):
         """(lower (2,), upper (2,)) corners of the ZMP region of one foot at ``ankle``, in axes
-        turned by ``yaw`` from the foot's: the largest box in those axes that lies inside the
-        foot's rectangle for any point of it (each side moved in by the other side's reach
-        times |sin yaw|, then divided by cos yaw; the foot's own box at yaw 0)."""
+        turned by ``yaw`` from the foot's: a box in those axes whose every point lies inside
+        the foot's rectangle (each side moved in by the other side's reach times |sin yaw|,
+        then divided by cos yaw; the foot's own box at yaw 0)."""
         mb, mf, ms = (
             (self.margin_back, self.margin_front, self.margin_side) if margins else (0.0, 0.0, 0.0)
         )
