@@ -111,7 +111,7 @@ def landings(log: dict, feet: dict | None = None) -> list[dict]:
         if feet is not None:
             meas = feet[side][i]
             yaw = float(log["gait_phase"][i_end, LANDING_YAW])  # the planned landing's yaw
-            yaw_error = (meas[5] - yaw + np.pi) % (2 * np.pi) - np.pi
+            yaw_error = _angle_from(yaw, meas[5])
             row.update(
                 measured=meas[:2].copy(),
                 position_error=float(np.linalg.norm(meas[:2] - plan)),
@@ -236,6 +236,22 @@ def summarise(log: dict, feet: dict | None = None) -> dict:
     }
 
 
+def landing_line(summary: dict) -> str:
+    """The printed line of a walk's landings, pelvis height and tilt (``summarise``'s)."""
+    lo, hi = summary["pelvis_height_range"]
+    return (
+        f"{len(summary['landings'])} landings: largest position error "
+        f"{1e3 * summary['max_landing_error']:.1f} mm, orientation error "
+        f"{summary['max_landing_orientation_error']:.4f} rad; pelvis height {lo:.3f}..{hi:.3f} m,"
+        f" largest tilt {summary['max_tilt']:.3f} rad"
+    )
+
+
+def _angle_from(reference: float, angle: float) -> float:
+    """``angle`` minus ``reference``, wrapped to [-pi, pi) [rad]."""
+    return (angle - reference + np.pi) % (2 * np.pi) - np.pi
+
+
 def walk_end(log: dict, schedule, feet: dict | None = None) -> dict:
     """The end of the walk against the plan ``schedule`` (a ``GaitSchedule``): the measured
     middle of the feet (x, y [m]) and their mean yaw [rad] at the last sample, the planned
@@ -247,8 +263,7 @@ def walk_end(log: dict, schedule, feet: dict | None = None) -> dict:
     planned = np.asarray(schedule.feet_middle_final(), dtype=float)
     planned_yaw = schedule.final_yaw()
     # each foot's yaw unwrapped to the plan's (which may be past +-pi), then their mean
-    yaws = [planned_yaw + (feet[k][-1, 5] - planned_yaw + np.pi) % (2 * np.pi) - np.pi
-            for k in ("left", "right")]  # fmt: skip
+    yaws = [planned_yaw + _angle_from(planned_yaw, feet[k][-1, 5]) for k in ("left", "right")]
     yaw = float(0.5 * (yaws[0] + yaws[1]))
     return {
         "position": position,

@@ -17,7 +17,7 @@ import argparse
 from pathlib import Path
 
 import models
-from diagrams.walking_report import run_walking, walk_end
+from diagrams.walking_report import landing_line, run_walking, walk_end
 from diagrams.walking_scenario import load_walking_scenario
 from systems.footstep_planner import plan_footsteps
 
@@ -53,13 +53,7 @@ def main(argv=None) -> int:
         if path is not None:
             print(f"wrote {path}")
     print(outcome)
-    lo, hi = summary["pelvis_height_range"]
-    print(
-        f"{len(summary['landings'])} landings: largest position error "
-        f"{1e3 * summary['max_landing_error']:.1f} mm, orientation error "
-        f"{summary['max_landing_orientation_error']:.4f} rad; pelvis height {lo:.3f}..{hi:.3f} m,"
-        f" largest tilt {summary['max_tilt']:.3f} rad"
-    )
+    print(landing_line(summary))
     end = walk_end(log, plan_footsteps(scenario.gait))
     (x, y), (px, py) = end["position"], end["planned_position"]
     print(

@@ -14,7 +14,7 @@ import argparse
 from pathlib import Path
 
 from diagrams.methods import METHODS, apply_method
-from diagrams.walking_report import run_walking
+from diagrams.walking_report import landing_line, run_walking
 from diagrams.walking_scenario import load_walking_scenario
 
 DEFAULT_SCENARIO = Path(__file__).parent / "scenarios" / "walk_in_place.yaml"
@@ -47,13 +47,7 @@ def main(argv=None) -> int:
         if path is not None:
             print(f"wrote {path}")
     print(outcome)
-    lo, hi = summary["pelvis_height_range"]
-    print(
-        f"{len(summary['landings'])} landings: largest position error "
-        f"{1e3 * summary['max_landing_error']:.1f} mm, orientation error "
-        f"{summary['max_landing_orientation_error']:.4f} rad; pelvis height {lo:.3f}..{hi:.3f} m,"
-        f" largest tilt {summary['max_tilt']:.3f} rad"
-    )
+    print(landing_line(summary))
     return 0 if outcome.survived else 1
 
 

@@ -22,12 +22,12 @@ TOCABI's limits bound the target velocity (``validate``): a landing is at most
 them is an error naming the field and the allowed range, never a clipped plan.
 """
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from systems.gait_phase import LEFT, RIGHT
+from systems.mpc_horizon import to_world as _rotate
 from systems.validation import (
     require_choice,
     require_finite,
@@ -214,15 +214,6 @@ def plan_footsteps(params: GaitParams) -> GaitSchedule:
     require_finite("gait schedule", sched.landing_pos)
     require_nonnegative("gait schedule t_ssp", sched.t_ssp)
     return sched
-
-
-def _rotate(yaw: float, xy) -> np.ndarray:
-    """R(yaw) xy: the vector xy of a frame turned by yaw, in world axes (exact at yaw 0)."""
-    x, y = float(xy[0]), float(xy[1])
-    if yaw == 0.0:
-        return np.array([x, y])
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([c * x - s * y, s * x + c * y])
 
 
 def push_start_time(params: GaitParams, *, ssp_index: int, fraction_left: float) -> float:
