@@ -1,24 +1,28 @@
 """Benchmark: the closed loop's real-time rate beside a reference plant, and their ratio.
 
-    python benchmarks/bench_walking.py [--steps 14] [--plant-seconds 3] [--profile]
-                                       [--plant-step S --control-period S] [--plant-alone]
-                                       [--repeats N]
+    python benchmarks/bench_walking.py [--steps 14] [--chunk 0.1] [--plant-share 0.5]
+                                       [--plant-step S --control-period S] [--repeats N]
+                                       [--profile [--plant-seconds 3]] [--plant-alone]
 
 1. The reference plant: TOCABI standing under the joint PD (SAP, 0.5 ms, whatever the
    scenario default) with CONSTANT inputs (desired state and the gravity feed-forward of the
-   initial pose): no Python system at all. It is run before and after the closed loop.
+   initial pose): no Python system at all.
 2. The whole closed loop of the paper's Fig. 1 (diagrams/walking.py) walking in place at the
    scenario's rates (default 14 steps of 0.9 s, no push, no recording).
-(--plant-alone: also the station standing with its Python gravity compensation.)
-Each is timed by the process's CPU time (time.process_time), so that other jobs on a shared
-machine change the figures as little as possible: "x real time" is simulated seconds per CPU
-second, the wall-clock rate on an idle core. The last line is
+The two are advanced in alternation in one process: ``--chunk`` s of the walk, then
+``--plant-share`` times as much of the reference plant, and so on to the walk's end, so that
+both see the same machine load at the same moments (a slower or faster spell of a shared
+machine changes both). Each is timed by the process's CPU time (time.process_time): "x real
+time" is simulated seconds per CPU second, the wall-clock rate on an idle core. The last line
+is
 
     closed loop X x real time; reference plant Y x; ratio R
 
-with Y the mean of the two reference runs; R does not depend on the machine's speed. With
---repeats N the whole is run N times and the last line gives the medians (of X, Y and R).
-With --profile the closed loop runs under cProfile and the time per module is printed.
+R does not depend on the machine's speed. With --repeats N the whole is run N times and the
+last line gives the medians (of X, Y and R). With --profile the closed loop runs alone under
+cProfile (the reference plant before and after it, ``--plant-seconds`` each) and the time
+per module is printed. (--plant-alone: also the station standing with its Python gravity
+compensation, ``--plant-seconds``.)
 """
 
 import argparse
@@ -41,15 +45,16 @@ from diagrams.tocabi_station import (
     build_standing_simulation,
     simulate_standing,
 )
-from diagrams.walking import build_walking_simulation, simulate_walking
+from diagrams.walking import build_walking_simulation, simulate_walking, start_walking
 from diagrams.walking_scenario import WalkingScenario
+from systems.fall_detector import simulate_until_fall
 from systems.joint_pd import GravityCompensationCore
 
 
-def bare_plant(seconds: float) -> float:
-    """Sim s / wall s of the plant with constant inputs (no Python system in the loop): the
-    station's plant, the desired state holding the initial pose and the gravity feed-forward
-    of that pose, computed once."""
+def bare_plant_simulator() -> Simulator:
+    """The reference: the station's plant with constant inputs (no Python system in the
+    loop), the desired state holding the initial pose and the gravity feed-forward of that
+    pose, computed once; initialized."""
     scenario = Scenario(name="bench_bare_plant")
     scenario.plant_config.time_step = 5e-4  # the reference: 0.5 ms whatever the default
     builder = DiagramBuilder()
@@ -73,6 +78,12 @@ def bare_plant(seconds: float) -> float:
     u_g = gravity.calc(plant.GetPositions(plant.GetMyContextFromRoot(root)))
     actuation.get_mutable_source_value(actuation.GetMyMutableContextFromRoot(root)).set_value(u_g)
     simulator.Initialize()
+    return simulator
+
+
+def bare_plant(seconds: float) -> float:
+    """Sim s / CPU s of the reference plant over ``seconds`` of simulated time."""
+    simulator = bare_plant_simulator()
     start = time.process_time()
     simulator.AdvanceTo(seconds)
     return seconds / (time.process_time() - start)
@@ -88,7 +99,8 @@ def plant_alone(seconds: float) -> float:
     return outcome.end_time / (time.process_time() - start)
 
 
-def closed_loop(steps: int, profile: bool, plant_step=None, control_period=None):
+def walking_scenario(steps: int, plant_step=None, control_period=None) -> WalkingScenario:
+    """The benchmark's walk in place: ``steps`` steps, no push, no recording."""
     scenario = WalkingScenario(name="bench_walking")
     scenario.gait.n_steps = steps
     if plant_step is not None:
@@ -97,7 +109,12 @@ def closed_loop(steps: int, profile: bool, plant_step=None, control_period=None)
     tick = scenario.tick()  # the log period must be a whole number of control periods
     scenario.log_period = math.ceil(scenario.log_period / tick - 1e-9) * tick
     scenario.recording.enabled = False
-    sim = build_walking_simulation(scenario=scenario)
+    return scenario
+
+
+def closed_loop(steps: int, profile: bool, plant_step=None, control_period=None):
+    """The walk alone: (outcome, CPU seconds, profiler or None)."""
+    sim = build_walking_simulation(scenario=walking_scenario(steps, plant_step, control_period))
     profiler = cProfile.Profile() if profile else None
     start = time.process_time()
     if profiler:
@@ -107,6 +124,29 @@ def closed_loop(steps: int, profile: bool, plant_step=None, control_period=None)
         profiler.disable()
     wall = time.process_time() - start
     return outcome, wall, profiler
+
+
+def interleaved(steps: int, *, chunk: float, share: float, plant_step=None, control_period=None):
+    """The walk and the reference plant advanced in alternation (``chunk`` s of the walk,
+    then ``share * chunk`` s of the plant): (outcome, closed loop x real time, reference x
+    real time)."""
+    sim = build_walking_simulation(scenario=walking_scenario(steps, plant_step, control_period))
+    simulator = start_walking(sim)
+    reference = bare_plant_simulator()
+    detector, end = sim.station.fall_detector, sim.scenario.end_time()
+    cpu_walk = cpu_reference = 0.0
+    t = t_reference = 0.0
+    while True:
+        t = min(t + chunk, end)
+        start = time.process_time()
+        outcome = simulate_until_fall(simulator, fall_detector=detector, duration=t)
+        cpu_walk += time.process_time() - start
+        t_reference += share * chunk
+        start = time.process_time()
+        reference.AdvanceTo(t_reference)
+        cpu_reference += time.process_time() - start
+        if outcome.fell or t >= end:
+            return outcome, outcome.end_time / cpu_walk, t_reference / cpu_reference
 
 
 def print_profile(profiler, top: int = 12) -> None:
@@ -134,7 +174,21 @@ def print_profile(profiler, top: int = 12) -> None:
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=14, help="steps of the walk in place")
-    parser.add_argument("--plant-seconds", type=float, default=3.0, help="bare-plant run [s]")
+    parser.add_argument(
+        "--chunk", type=float, default=0.1, help="walk advanced between reference runs [s]"
+    )
+    parser.add_argument(
+        "--plant-share",
+        type=float,
+        default=0.5,
+        help="reference plant seconds simulated per second of the walk",
+    )
+    parser.add_argument(
+        "--plant-seconds",
+        type=float,
+        default=3.0,
+        help="reference plant run before and after a --profile run, --plant-alone run [s]",
+    )
     parser.add_argument("--profile", action="store_true", help="cProfile the closed loop")
     parser.add_argument(
         "--plant-alone", action="store_true", help="also time the station standing alone"
@@ -154,8 +208,11 @@ def main(argv=None) -> dict:
         help="rounds of (reference, closed loop, reference); the last line gives the medians",
     )
     args = parser.parse_args(argv)
-    if args.steps < 1 or args.plant_seconds <= 0.0 or args.repeats < 1:
-        parser.error("--steps and --repeats must be >= 1 and --plant-seconds > 0")
+    if args.steps < 1 or args.repeats < 1:
+        parser.error("--steps and --repeats must be >= 1")
+    for name in ("chunk", "plant_share", "plant_seconds"):
+        if not getattr(args, name) > 0.0:
+            parser.error(f"--{name.replace('_', '-')} = {getattr(args, name)}: must be > 0")
 
     rates, bares, ratios = [], [], []
     for _ in range(args.repeats):
@@ -171,24 +228,36 @@ def main(argv=None) -> dict:
 
 
 def one_round(args) -> tuple[float, float]:
-    """(closed loop, mean of the reference plant before and after it) [x real time]."""
-    # the reference plant before and after the closed loop: both see the same machine load
-    bare_before = bare_plant(args.plant_seconds)
-    print(f"reference plant (bare, 0.5 ms SAP, constant inputs): {bare_before:.3f} x real time")
+    """(closed loop, reference plant) [x real time] of one round."""
     if args.plant_alone:
         plant_rate = plant_alone(args.plant_seconds)
         print(f"plant alone (standing, PD + gravity compensation): {plant_rate:.3f} x real time")
+    if not args.profile:
+        outcome, rate, bare = interleaved(
+            args.steps,
+            chunk=args.chunk,
+            share=args.plant_share,
+            plant_step=args.plant_step,
+            control_period=args.control_period,
+        )
+        print(
+            f"closed loop, {args.steps}-step walk in place ({outcome}): {rate:.3f} x real "
+            f"time; reference plant (bare, 0.5 ms SAP, constant inputs), alternated with it "
+            f"every {args.chunk:g} s: {bare:.3f} x real time"
+        )
+        return rate, bare
+    # under cProfile: the closed loop alone, the reference plant before and after it
+    bare_before = bare_plant(args.plant_seconds)
+    print(f"reference plant (bare, 0.5 ms SAP, constant inputs): {bare_before:.3f} x real time")
     outcome, wall, profiler = closed_loop(
         args.steps, args.profile, args.plant_step, args.control_period
     )
     rate = outcome.end_time / wall
     print(
         f"closed loop, {args.steps}-step walk in place: {outcome.end_time:.2f} s simulated in "
-        f"{wall:.1f} s CPU = {rate:.3f} x real time ({outcome})"
-        + (" [under cProfile]" if profiler else "")
+        f"{wall:.1f} s CPU = {rate:.3f} x real time ({outcome}) [under cProfile]"
     )
-    if profiler:
-        print_profile(profiler)
+    print_profile(profiler)
     bare_after = bare_plant(args.plant_seconds)
     print(f"reference plant again: {bare_after:.3f} x real time")
     return rate, 0.5 * (bare_before + bare_after)

@@ -313,6 +313,18 @@ def simulate_walking(sim: WalkingSimulation, *, simulator: Simulator | None = No
     """Run from the standing start to ``scenario.end_time()``, stopping on a fall.
 
     Returns (outcome, log dict, simulator)."""
+    simulator = start_walking(sim, simulator=simulator)
+    outcome: SimulationOutcome = simulate_until_fall(
+        simulator, fall_detector=sim.station.fall_detector, duration=sim.scenario.end_time()
+    )
+    log = sim.log(simulator.get_context())
+    return final_cp_check(sim.scenario, outcome, log), log, simulator
+
+
+def start_walking(sim: WalkingSimulation, *, simulator: Simulator | None = None) -> Simulator:
+    """The simulator at the standing start (initialized, recording started if any): what
+    :func:`simulate_walking` advances, for callers that advance it themselves (in pieces,
+    with `simulate_until_fall`)."""
     if simulator is None:
         simulator = Simulator(sim.diagram)
         ApplySimulatorConfig(sim.scenario.simulator_config, simulator)
@@ -329,11 +341,7 @@ def simulate_walking(sim: WalkingSimulation, *, simulator: Simulator | None = No
             camera_target=sim.scenario.recording.camera_target,
         )
     simulator.Initialize()
-    outcome: SimulationOutcome = simulate_until_fall(
-        simulator, fall_detector=sim.station.fall_detector, duration=sim.scenario.end_time()
-    )
-    log = sim.log(root)
-    return final_cp_check(sim.scenario, outcome, log), log, simulator
+    return simulator
 
 
 def final_cp_check(

@@ -3,7 +3,9 @@
     python scripts/compare_rates.py [--out out/rates] [--settings 0.0005:0.0005 0.001:0.001]
                                     [--runs walk fig3a fig4a] [--jobs 2]
 
-Each setting is plant_config.time_step : control_period [s]. For each one it runs, without
+Each setting is plant_config.time_step : control_period [s], optionally : the update period
+of the pattern generator, the stepping controller and the DSP scaler [s] (default: their
+scenario values, 2 ms; e.g. 0.004:0.004:0.004 for everything at 4 ms). For each one it runs, without
 recording, the 14-step walk in place (examples/scenarios/walk_in_place.yaml), the Fig. 3(a)
 push (push_recovery.yaml) and the Fig. 4(a) push with and without the DSP scaler
 (dsp_scaler_push.yaml), and prints one markdown table: survival, the largest landing error of
@@ -30,7 +32,13 @@ RUNS = ("walk", "fig3a", "fig4a")
 LOG_PERIOD = 0.004
 
 
-def _scenario(run: str, plant_step: float, control_period: float, with_scaler: bool = True):
+def _scenario(
+    run: str,
+    plant_step: float,
+    control_period: float,
+    with_scaler: bool = True,
+    block_period: float | None = None,
+):
     from diagrams.methods import Proposed, ProposedDsp
     from diagrams.walking_scenario import load_walking_scenario
 
@@ -40,6 +48,9 @@ def _scenario(run: str, plant_step: float, control_period: float, with_scaler: b
     s.control_period = control_period
     s.recording.enabled = False
     s.log_period = LOG_PERIOD
+    if block_period is not None:
+        for block in (s.pattern, s.stepping, s.dsp_scaler):
+            block.update_period = block_period
     if run == "fig4a":
         s.method = ProposedDsp() if with_scaler else Proposed()
     s.validate()
@@ -51,19 +62,22 @@ def run_one(job: tuple) -> dict:
     from diagrams.walking import build_walking_simulation, simulate_walking
     from diagrams.walking_report import measured_feet, save_log, summarise
 
-    run, plant_step, control_period, with_scaler, out = job
-    scenario = _scenario(run, plant_step, control_period, with_scaler)
+    run, (plant_step, control_period, block_period), with_scaler, out = job
+    scenario = _scenario(run, plant_step, control_period, with_scaler, block_period)
     start = time.process_time()
     sim = build_walking_simulation(scenario=copy.deepcopy(scenario))
     outcome, log, _ = simulate_walking(sim)
     cpu = time.process_time() - start
     summary = summarise(log, measured_feet(log))
     tag = f"{run}{'' if with_scaler else '_noscaler'}_{1e3 * plant_step:g}_{1e3 * control_period:g}"
+    if block_period is not None:
+        tag += f"_{1e3 * block_period:g}"
     save_log(Path(out) / f"{tag}.npz", log)
     row = {
         "run": run + ("" if run != "fig4a" else (" scaler on" if with_scaler else " scaler off")),
         "plant_step": plant_step,
         "control_period": control_period,
+        "block_period": block_period,
         "survived": bool(outcome.survived),
         "outcome": str(outcome),
         "cpu_s": cpu,
@@ -83,28 +97,34 @@ def run_one(job: tuple) -> dict:
 
 def table(rows: list[dict]) -> str:
     lines = [
-        "| run | plant step / control period [ms] | outcome | largest landing error [mm] "
-        "| SSP 5-7 landings x, y [m] | shortest T_dsp after the push [s] | CPU [s] |",
+        "| run | plant step / control period [/ block period] [ms] | outcome "
+        "| largest landing error [mm] | SSP 5-7 landings x, y [m] "
+        "| shortest T_dsp after the push [s] | CPU [s] |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        rate = f"{1e3 * r['plant_step']:g} / {1e3 * r['control_period']:g}"
+        if r.get("block_period") is not None:
+            rate += f" / {1e3 * r['block_period']:g}"
         lands = "; ".join(f"{x:+.3f}, {y:+.3f}" for _, x, y in r["landings"])
         dsp = f"{r['min_dsp_after_push_s']:.3f}" if "min_dsp_after_push_s" in r else "-"
         lines.append(
-            f"| {r['run']} | {1e3 * r['plant_step']:g} / {1e3 * r['control_period']:g} "
+            f"| {r['run']} | {rate} "
             f"| {r['outcome']} | {r['max_landing_error_mm']:.2f} | {lands or '-'} | {dsp} "
             f"| {r['cpu_s']:.0f} |"
         )
     return "\n".join(lines)
 
 
-def parse_setting(text: str) -> tuple[float, float]:
+def parse_setting(text: str) -> tuple[float, float, float | None]:
     try:
-        step, period = (float(v) for v in text.split(":"))
+        values = [float(v) for v in text.split(":")]
+        if len(values) not in (2, 3):
+            raise ValueError
     except ValueError:
-        msg = f"{text!r}: must be <plant step>:<control period> [s]"
+        msg = f"{text!r}: must be <plant step>:<control period>[:<block period>] [s]"
         raise argparse.ArgumentTypeError(msg) from None
-    return step, period
+    return values[0], values[1], values[2] if len(values) == 3 else None
 
 
 def main(argv=None) -> int:
@@ -114,8 +134,8 @@ def main(argv=None) -> int:
         "--settings",
         type=parse_setting,
         nargs="+",
-        default=[(0.0005, 0.0005), (0.001, 0.001)],
-        help="plant_step:control_period pairs [s]",
+        default=[(0.0005, 0.0005, None), (0.001, 0.001, None)],
+        help="plant_step:control_period[:block_period] [s]",
     )
     parser.add_argument("--runs", nargs="+", choices=RUNS, default=list(RUNS))
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (>= 1)")
@@ -123,13 +143,15 @@ def main(argv=None) -> int:
     if args.jobs < 1:
         parser.error("--jobs must be >= 1")
     jobs = []
-    for step, period in args.settings:
+    for setting in args.settings:
         for run in args.runs:
             for scaler in (True, False) if run == "fig4a" else (True,):
-                jobs.append((run, step, period, scaler, str(args.out)))
+                jobs.append((run, setting, scaler, str(args.out)))
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         rows = list(pool.map(run_one, jobs))
-    rows.sort(key=lambda r: (r["run"], r["plant_step"], r["control_period"]))
+    rows.sort(
+        key=lambda r: (r["run"], r["plant_step"], r["control_period"], r["block_period"] or 0)
+    )
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "rates.json").write_text(json.dumps(rows, indent=1))
     print(table(rows))

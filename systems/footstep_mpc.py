@@ -85,6 +85,15 @@ class CpMpcPlan:
     second_attempt: np.ndarray = field(default_factory=lambda: np.zeros(2))  # per axis [-]
     yaw: float = 0.0  # [rad] the axes of zmp, df, xi and xi_T (MpcHorizon.yaw)
 
+    def __deepcopy__(self, memo) -> "CpMpcPlan":
+        """Field by field, arrays copied: the Simulator copies the abstract state at every
+        update of the MPC, and copy.deepcopy's generic walk costs several times more."""
+        out = object.__new__(CpMpcPlan)
+        out.__dict__.update(
+            {k: v.copy() if isinstance(v, np.ndarray) else v for k, v in self.__dict__.items()}
+        )
+        return out
+
     def in_axes(self, yaw: float) -> "CpMpcPlan":
         """This plan with its positions in the axes turned by ``yaw`` (itself if they are)."""
         if yaw == self.yaw:

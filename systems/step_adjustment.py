@@ -84,7 +84,7 @@ class SteppingParams:
     ssp_time_max: float = 0.8  # s, upper bound on T_ssp^opt
     min_time_remaining: float = 0.1  # s, T_ssp^opt >= t + this (never land in the past)
     freeze_time: float = 0.1  # s, t_freeze: step frozen this long before the SSP ends
-    update_period: float = 0.002  # s, solve period (>= 500 Hz)
+    update_period: float = 0.002  # s, solve period (at most 4 ms: decisions.md, Rates)
     solver_tolerance: float = 1e-9  # OSQP eps_abs = eps_rel
     solver_max_iter: int = 1000  # OSQP max_iter (then an exact active-set refinement)
 
@@ -104,7 +104,7 @@ class SteppingParams:
         require_ordered(
             f"{prefix}.freeze_time", self.freeze_time, f"{prefix}.ssp_time_min", self.ssp_time_min
         )
-        require_in_range(f"{prefix}.update_period", self.update_period, 0, 0.002, low_open=True)
+        require_in_range(f"{prefix}.update_period", self.update_period, 0, 0.004, low_open=True)
         require_in_range(
             f"{prefix}.solver_tolerance", self.solver_tolerance, 0, 1e-7, low_open=True
         )
