@@ -149,7 +149,11 @@ def interleaved(steps: int, *, chunk: float, share: float, plant_step=None, cont
             return outcome, outcome.end_time / cpu_walk, t_reference / cpu_reference
 
 
-def print_profile(profiler, top: int = 12) -> None:
+# pybind calls of the blocks into the framework, counted by --profile
+ACCESSORS = ("Eval", "SetFromVector", "HasValue", "get_discrete_state", "get_abstract_state")
+
+
+def print_profile(profiler, ticks: float, top: int = 12) -> None:
     """Own time per source file (C++ time inside pydrake calls is counted where it is called
     from, the Simulator's own stepping under 'AdvanceTo')."""
     stats = pstats.Stats(profiler)
@@ -169,6 +173,15 @@ def print_profile(profiler, top: int = 12) -> None:
     print("cumulative time per block entry point (calc / update callbacks):")
     for key, value in blocks.most_common(top):
         print(f"  {100 * value / total:5.1f} %  {value:7.2f} s  {key}")
+    # how often the blocks cross into the framework per control tick
+    calls = collections.Counter()
+    for (path, _, func), (_, ncalls, _, _, _) in stats.stats.items():
+        for name in ACCESSORS:
+            if path == "~" and func.endswith(f".{name}>"):
+                calls[name] += ncalls
+    print(f"framework calls per control tick ({ticks:.0f} ticks):")
+    for name in ACCESSORS:
+        print(f"  {calls[name] / ticks:6.1f}  {name}")
 
 
 def main(argv=None) -> dict:
@@ -257,7 +270,8 @@ def one_round(args) -> tuple[float, float]:
         f"closed loop, {args.steps}-step walk in place: {outcome.end_time:.2f} s simulated in "
         f"{wall:.1f} s CPU = {rate:.3f} x real time ({outcome}) [under cProfile]"
     )
-    print_profile(profiler)
+    tick = walking_scenario(args.steps, args.plant_step, args.control_period).tick()
+    print_profile(profiler, outcome.end_time / tick)
     bare_after = bare_plant(args.plant_seconds)
     print(f"reference plant again: {bare_after:.3f} x real time")
     return rate, 0.5 * (bare_before + bare_after)

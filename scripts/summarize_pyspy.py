@@ -10,7 +10,10 @@ one class: inside a Python callback of a block (its pydrake calls included), in 
 SAP contact solve, in the rest of the MultibodyPlant, or in the rest of the C++ framework
 (the Simulator's event dispatch, cache and port evaluation). Then the Python callbacks by
 block entry point (inclusive; entry points nest, e.g. the velocity feed-forward's includes the
-IK's).
+IK's). Then each sample by what its deepest frame is (below the deepest line of systems/ or
+diagrams/: numpy, a pybind accessor of the framework, a plant query, that line itself; or no
+such line: the Simulator's and the plant's C++), and by the phase of the tick it falls in
+(the plant's step, the discrete updates after it, the log's and monitors' evaluations).
 """
 
 import argparse
@@ -23,10 +26,42 @@ def _short(frame: str) -> str:
     return re.sub(r":\d+\)$", ")", frame)
 
 
+_PROJECT_LINE = re.compile(r"\((\S*/)?(systems|diagrams)/\S+\.py:")
+_PHASES = (
+    (
+        "HandleUnrestrictedUpdate",
+        "the plant's step (unrestricted updates), with the chain it pulls",
+    ),
+    ("HandleDiscreteUpdate", "the discrete updates after the plant's step"),
+    ("HandlePublish", "publish events: the log's evaluations"),
+)
+
+
+def _deepest_kind(frames: list[str]) -> str:
+    """What the deepest frame below the deepest project line is."""
+    start = max((i for i, f in enumerate(frames) if "simulate_until_fall" in f), default=-1)
+    lines = [i for i, f in enumerate(frames) if i > start and _PROJECT_LINE.search(f)]
+    if not lines:
+        return "C++ below no block's line (SAP, the rest of the plant, the Simulator)"
+    below = frames[lines[-1] + 1 :]
+    if not below:
+        return "the blocks' own Python lines"
+    first = below[0]
+    if "_multiarray_umath" in first or "numpy" in first:
+        return "numpy called from the blocks"
+    if "framework.so" in first or "common/value" in first:
+        return "pybind accessors of the framework (Eval, SetFromVector, state, HasValue)"
+    if "plant.so" in first or "tree.so" in first:
+        return "plant queries (kinematics, Jacobians, mass matrix, inverse dynamics)"
+    return "other calls from the blocks (math, the solvers, pydrake.math, ...)"
+
+
 def summarize(path: str, top: int = 15) -> None:
     total = 0
     classes = collections.Counter()
     blocks = collections.Counter()
+    kinds = collections.Counter()
+    phases = collections.Counter()
     with open(path) as lines:
         for line in lines:
             stack, count = line.rstrip().rsplit(" ", 1)
@@ -35,6 +70,9 @@ def summarize(path: str, top: int = 15) -> None:
             n = int(count)
             total += n
             frames = stack.split(";")
+            kinds[_deepest_kind(frames)] += n
+            phase = next((name for key, name in _PHASES if key in stack), "the rest")
+            phases[phase] += n
             inside = [i for i, f in enumerate(frames) if "simulate_until_fall" in f]
             below = frames[inside[0] + 1 :] if inside else frames
             python = [f for f in below if ".py:" in f]
@@ -61,6 +99,12 @@ def summarize(path: str, top: int = 15) -> None:
         print(f"  {100 * n / total:5.1f} %  {key}")
     print("Python callbacks by function in systems/ (inclusive):")
     for key, n in blocks.most_common(top):
+        print(f"  {100 * n / total:5.1f} %  {key}")
+    print("by the deepest frame:")
+    for key, n in kinds.most_common():
+        print(f"  {100 * n / total:5.1f} %  {key}")
+    print("by phase of the tick:")
+    for key, n in phases.most_common():
         print(f"  {100 * n / total:5.1f} %  {key}")
 
 
