@@ -94,7 +94,13 @@ LIPM_LATER_SOURCES = {
         "(the LIPM's default since its 200-trial validation: a survived trial ends once "
         "recovered; no outcome changed in those trials: [decisions.md]"
         '(decisions.md#disturbance-polygons), "Early stop")',
-    )
+    ),
+    "23a0d9763c227bc0": (
+        "f4c9917",
+        "method 3 at the published K = 1.4 / 1.3 (the grids above: 2.2) and early stop on, as "
+        "e707556's; the LIPM Fig. 3(a) and 4(a) examples print the same figures and draw the "
+        "same plots, byte for byte, on both commits",
+    ),
 }
 # The LIPM paper grids on earlier code (the condensed CP-MPC, dF_1 pinned to F_fix in the
 # frozen window), areas in (N s)^2 as quoted in README.md of commits d98f30f (70 % left),

@@ -140,20 +140,23 @@ def test_validation_report_counts_flips_and_time_saved(capsys):
 
 
 def test_a_backend_stops_early_by_default_only_with_200_near_limit_trials_and_no_flip():
-    """The default follows the committed validation (scripts/validate_early_stop.py): the LIPM
-    backend's 200 near-limit trials (results/early_stop_lipm.csv) without a flip; the whole
-    body has no such record and stays off."""
+    """The default follows the committed validation (scripts/validate_early_stop.py): a
+    backend stops early by default exactly when its record (results/early_stop_<backend>.csv)
+    holds 200 near-limit trials or more without a flip: the LIPM's does, the whole body's
+    (fewer trials) does not."""
     import csv
     from pathlib import Path
 
     from sweeps.backends import LipmBackend
     from sweeps.wholebody import WholeBodyBackend
 
-    path = Path(__file__).resolve().parents[1] / "results" / "early_stop_lipm.csv"
-    with path.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    flips = [r for r in rows if r["survived_full"] != r["survived_early"]]
-    assert len(rows) >= 200 and not flips and all(r["flip"] == "0" for r in rows)
-    assert {r["backend"] for r in rows} == {"lipm"}
+    results = Path(__file__).resolve().parents[1] / "results"
+    for name, backend in (("lipm", LipmBackend), ("wholebody", WholeBodyBackend)):
+        with (results / f"early_stop_{name}.csv").open(newline="") as f:
+            rows = list(csv.DictReader(f))
+        assert rows and {r["backend"] for r in rows} == {name}
+        flips = [r for r in rows if r["survived_full"] != r["survived_early"]]
+        assert all((r["flip"] == "1") == (r in flips) for r in rows)
+        validated = len(rows) >= 200 and not flips
+        assert backend.early_stop_validated == validated, (name, len(rows), len(flips))
     assert LipmBackend.early_stop_validated
-    assert not WholeBodyBackend.early_stop_validated
