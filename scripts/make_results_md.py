@@ -97,9 +97,9 @@ LIPM_LATER_SOURCES = {
     ),
     "23a0d9763c227bc0": (
         "f4c9917",
-        "method 3 at the published K = 1.4 / 1.3 (the grids above: 2.2) and early stop on, as "
-        "e707556's; the LIPM Fig. 3(a) and 4(a) examples print the same figures and draw the "
-        "same plots, byte for byte, on both commits",
+        "method 3 at the published K = 1.4 / 1.3 and early stop on, as at e707556, whose "
+        "LIPM Fig. 3(a) and 4(a) examples print the same figures and draw the same plots, "
+        "byte for byte",
     ),
 }
 # The LIPM paper grids on earlier code (the condensed CP-MPC, dF_1 pinned to F_fix in the
