@@ -65,7 +65,7 @@ class WholeBodyBackend(ScenarioBackend):
         "early_stop_time",
     )
     early_stop_criterion = WHOLEBODY_EARLY_STOP
-    early_stop_validated = False  # off by default: docs/decisions.md, "Early stop"
+    early_stop_validated = True  # 200 near-limit trials, no flip: docs/decisions.md, "Early stop"
 
     def __init__(self, *, scenario=None, scenario_path: str | None = None, push_duration=0.2):
         super().__init__()

@@ -142,8 +142,7 @@ def test_validation_report_counts_flips_and_time_saved(capsys):
 def test_a_backend_stops_early_by_default_only_with_200_near_limit_trials_and_no_flip():
     """The default follows the committed validation (scripts/validate_early_stop.py): a
     backend stops early by default exactly when its record (results/early_stop_<backend>.csv)
-    holds 200 near-limit trials or more without a flip: the LIPM's does, the whole body's
-    (fewer trials) does not."""
+    holds 200 near-limit trials or more without a flip (the LIPM's and the whole body's do)."""
     import csv
     from pathlib import Path
 
@@ -159,4 +158,4 @@ def test_a_backend_stops_early_by_default_only_with_200_near_limit_trials_and_no
         assert all((r["flip"] == "1") == (r in flips) for r in rows)
         validated = len(rows) >= 200 and not flips
         assert backend.early_stop_validated == validated, (name, len(rows), len(flips))
-    assert LipmBackend.early_stop_validated
+    assert LipmBackend.early_stop_validated and WholeBodyBackend.early_stop_validated
