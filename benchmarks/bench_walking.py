@@ -113,8 +113,9 @@ def walking_scenario(steps: int, plant_step=None, control_period=None) -> Walkin
 
 
 def closed_loop(steps: int, profile: bool, plant_step=None, control_period=None):
-    """The walk alone: (outcome, CPU seconds, profiler or None)."""
-    sim = build_walking_simulation(scenario=walking_scenario(steps, plant_step, control_period))
+    """The walk alone: (outcome, CPU seconds, profiler or None, control period [s])."""
+    scenario = walking_scenario(steps, plant_step, control_period)
+    sim = build_walking_simulation(scenario=scenario)
     profiler = cProfile.Profile() if profile else None
     start = time.process_time()
     if profiler:
@@ -123,7 +124,7 @@ def closed_loop(steps: int, profile: bool, plant_step=None, control_period=None)
     if profiler:
         profiler.disable()
     wall = time.process_time() - start
-    return outcome, wall, profiler
+    return outcome, wall, profiler, scenario.tick()
 
 
 def interleaved(steps: int, *, chunk: float, share: float, plant_step=None, control_period=None):
@@ -262,7 +263,7 @@ def one_round(args) -> tuple[float, float]:
     # under cProfile: the closed loop alone, the reference plant before and after it
     bare_before = bare_plant(args.plant_seconds)
     print(f"reference plant (bare, 0.5 ms SAP, constant inputs): {bare_before:.3f} x real time")
-    outcome, wall, profiler = closed_loop(
+    outcome, wall, profiler, tick = closed_loop(
         args.steps, args.profile, args.plant_step, args.control_period
     )
     rate = outcome.end_time / wall
@@ -270,7 +271,6 @@ def one_round(args) -> tuple[float, float]:
         f"closed loop, {args.steps}-step walk in place: {outcome.end_time:.2f} s simulated in "
         f"{wall:.1f} s CPU = {rate:.3f} x real time ({outcome}) [under cProfile]"
     )
-    tick = walking_scenario(args.steps, args.plant_step, args.control_period).tick()
     print_profile(profiler, outcome.end_time / tick)
     bare_after = bare_plant(args.plant_seconds)
     print(f"reference plant again: {bare_after:.3f} x real time")

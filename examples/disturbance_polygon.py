@@ -14,9 +14,9 @@ robot survives (no fall until the planned walk ends) is found by bisection. Writ
 <out>_polygons.csv (vertices, status, area) and <out>.png (polar plot); prints the areas.
 Every other direction starts its bisection from a checked bracket around its neighbours'
 vertices (``--no-neighbour-brackets``: all from [low, high]). ``--early-stop on|off`` ends a
-trial, survived, once the robot has recovered (sweeps.early_stop; default: on for the LIPM,
-whose criterion passed 200 near-limit trials without a flip, off for the whole body, which has
-not; docs/decisions.md "Early stop").
+trial, survived, once the robot has recovered (sweeps.early_stop; default: on for both
+backends, whose criteria passed 200 near-limit trials without a flip; docs/decisions.md
+"Early stop").
 Bad flags (a direction that is not a finite number or repeats, a bracket or count out of range,
 an unreachable Dask scheduler, early stop for a backend without a criterion) stop it with one
 line before any trial.

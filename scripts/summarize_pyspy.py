@@ -5,7 +5,8 @@
         .venv/bin/python benchmarks/bench_walking.py --steps 1 --plant-seconds 0.5
     python scripts/summarize_pyspy.py prof.txt
 
-Only the samples inside ``closed_loop`` (the benchmark's walk) count. Each sample is put in
+Only the samples of the benchmark's walk count (inside its ``simulate_until_fall``, alternated
+or alone). Each sample is put in
 one class: inside a Python callback of a block (its pydrake calls included), in the plant's
 SAP contact solve, in the rest of the MultibodyPlant, or in the rest of the C++ framework
 (the Simulator's event dispatch, cache and port evaluation). Then the Python callbacks by
@@ -37,16 +38,16 @@ _PHASES = (
 )
 
 
-def _deepest_kind(frames: list[str]) -> str:
-    """What the deepest frame below the deepest project line is."""
-    start = max((i for i, f in enumerate(frames) if "simulate_until_fall" in f), default=-1)
-    lines = [i for i, f in enumerate(frames) if i > start and _PROJECT_LINE.search(f)]
+def _deepest_kind(below: list[str]) -> str:
+    """What the deepest frame below the deepest project line of ``below`` (the frames under
+    the walk's simulate_until_fall) is."""
+    lines = [i for i, f in enumerate(below) if _PROJECT_LINE.search(f)]
     if not lines:
         return "C++ below no block's line (SAP, the rest of the plant, the Simulator)"
-    below = frames[lines[-1] + 1 :]
-    if not below:
+    deeper = below[lines[-1] + 1 :]
+    if not deeper:
         return "the blocks' own Python lines"
-    first = below[0]
+    first = deeper[0]
     if "_multiarray_umath" in first or "numpy" in first:
         return "numpy called from the blocks"
     if "framework.so" in first or "common/value" in first:
@@ -54,6 +55,13 @@ def _deepest_kind(frames: list[str]) -> str:
     if "plant.so" in first or "tree.so" in first:
         return "plant queries (kinematics, Jacobians, mass matrix, inverse dynamics)"
     return "other calls from the blocks (math, the solvers, pydrake.math, ...)"
+
+
+def _print_shares(title: str | None, counts: collections.Counter, total: int, top=None) -> None:
+    if title:
+        print(title)
+    for key, n in counts.most_common(top):
+        print(f"  {100 * n / total:5.1f} %  {key}")
 
 
 def summarize(path: str, top: int = 15) -> None:
@@ -65,16 +73,16 @@ def summarize(path: str, top: int = 15) -> None:
     with open(path) as lines:
         for line in lines:
             stack, count = line.rstrip().rsplit(" ", 1)
-            if "closed_loop" not in stack:
-                continue
+            frames = stack.split(";")
+            inside = [i for i, f in enumerate(frames) if "simulate_until_fall" in f]
+            if not inside or not ("closed_loop" in stack or "interleaved" in stack):
+                continue  # not the walk (the reference plant, set-up, the plant alone)
             n = int(count)
             total += n
-            frames = stack.split(";")
-            kinds[_deepest_kind(frames)] += n
+            below = frames[inside[0] + 1 :]
+            kinds[_deepest_kind(below)] += n
             phase = next((name for key, name in _PHASES if key in stack), "the rest")
             phases[phase] += n
-            inside = [i for i, f in enumerate(frames) if "simulate_until_fall" in f]
-            below = frames[inside[0] + 1 :] if inside else frames
             python = [f for f in below if ".py:" in f]
             if python:
                 classes["Python callbacks of the blocks (their pydrake calls included)"] += n
@@ -95,17 +103,10 @@ def summarize(path: str, top: int = 15) -> None:
     if total == 0:
         raise SystemExit(f"{path}: no sample inside closed_loop (a bench_walking.py profile?)")
     print(f"{total} samples in the closed loop")
-    for key, n in classes.most_common():
-        print(f"  {100 * n / total:5.1f} %  {key}")
-    print("Python callbacks by function in systems/ (inclusive):")
-    for key, n in blocks.most_common(top):
-        print(f"  {100 * n / total:5.1f} %  {key}")
-    print("by the deepest frame:")
-    for key, n in kinds.most_common():
-        print(f"  {100 * n / total:5.1f} %  {key}")
-    print("by phase of the tick:")
-    for key, n in phases.most_common():
-        print(f"  {100 * n / total:5.1f} %  {key}")
+    _print_shares(None, classes, total)
+    _print_shares("Python callbacks by function in systems/ (inclusive):", blocks, total, top)
+    _print_shares("by the deepest frame:", kinds, total)
+    _print_shares("by phase of the tick:", phases, total)
 
 
 def main() -> None:
