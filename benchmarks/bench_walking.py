@@ -13,13 +13,15 @@ The two are advanced in alternation in one process: ``--chunk`` s of the walk, t
 ``--plant-share`` times as much of the reference plant, and so on to the walk's end, so that
 both see the same machine load at the same moments (a slower or faster spell of a shared
 machine changes both). Each is timed by the process's CPU time (time.process_time): "x real
-time" is simulated seconds per CPU second, the wall-clock rate on an idle core. The last line
-is
+time" is simulated seconds per CPU second, the wall-clock rate on an idle core. The first
+line names the interpreter (the venv's base Python: its build sets the Python callbacks'
+speed) and the load average; the last line is
 
     closed loop X x real time; reference plant Y x; ratio R
 
-R does not depend on the machine's speed. With --repeats N the whole is run N times and the
-last line gives the medians (of X, Y and R). With --profile the closed loop runs alone under
+R does not depend on the machine's speed; it does depend on the interpreter's build. With
+--repeats N the whole is run N times and the last line gives the medians (of X, Y and R). With
+--profile the closed loop runs alone under
 cProfile (the reference plant before and after it, ``--plant-seconds`` each) and the time
 per module is printed. (--plant-alone: also the station standing with its Python gravity
 compensation, ``--plant-seconds``.)
@@ -29,7 +31,10 @@ import argparse
 import collections
 import cProfile
 import math
+import os
+import platform
 import pstats
+import sys
 import time
 
 import numpy as np
@@ -228,6 +233,7 @@ def main(argv=None) -> dict:
         if not getattr(args, name) > 0.0:
             parser.error(f"--{name.replace('_', '-')} = {getattr(args, name)}: must be > 0")
 
+    print(machine_line())
     rates, bares, ratios = [], [], []
     for _ in range(args.repeats):
         rate, bare = one_round(args)
@@ -237,8 +243,19 @@ def main(argv=None) -> dict:
     if args.repeats > 1:
         print("ratios of the rounds: " + ", ".join(f"{r:.3f}" for r in ratios))
     rate, bare, ratio = (float(np.median(v)) for v in (rates, bares, ratios))
+    print(f"load average at the end: {os.getloadavg()[0]:.2f}")
     print(f"closed loop {rate:.3f} x real time; reference plant {bare:.3f} x; ratio {ratio:.3f}")
     return {"reference_plant": bare, "closed_loop": rate, "ratio": ratio}
+
+
+def machine_line() -> str:
+    """The interpreter (its build decides the Python callbacks' speed: docs/runs.md, Speed)
+    and the load average (1 min) at the start."""
+    base = os.path.realpath(getattr(sys, "_base_executable", sys.executable))
+    return (
+        f"python {platform.python_version()} ({base}); {os.cpu_count()} cores, "
+        f"load average at the start: {os.getloadavg()[0]:.2f}"
+    )
 
 
 def one_round(args) -> tuple[float, float]:

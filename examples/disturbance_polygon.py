@@ -123,7 +123,8 @@ def main(argv=None) -> int:
         choices=("default", "on", "off"),
         default="default",
         help="end a trial once the robot has recovered (sweeps.early_stop); default: on only "
-        "where the criterion is validated (none yet: docs/decisions.md, Early stop)",
+        "where the criterion is validated against full-length trials (the LIPM and the whole "
+        "body: docs/decisions.md, Early stop)",
     )
     p.add_argument(
         "--no-neighbour-brackets",

@@ -24,6 +24,7 @@ def load_script(name: str):
 
 
 results_md = load_script("make_results_md")
+rate_polygons = load_script("compare_rate_polygons")
 
 
 def test_results_md_is_generated_from_results():
@@ -31,7 +32,7 @@ def test_results_md_is_generated_from_results():
     assert text == results_md.render(), "docs/results.md is stale: run scripts/make_results_md.py"
 
 
-def synthetic_sweep(tmp_path: Path, stem: str):
+def synthetic_sweep(tmp_path: Path, stem: str, backend: SyntheticBackend | None = None):
     """A small synthetic sweep written as the example writes it (trials + polygons)."""
     spec = SweepSpec(
         methods=("proposed", "cpmpc_khadiv", "zmp_mpc_stepping"),
@@ -43,7 +44,7 @@ def synthetic_sweep(tmp_path: Path, stem: str):
     )
     csv_path = tmp_path / f"{stem}.csv"
     outcome = run_sweep(
-        SyntheticBackend(), spec, csv_path=csv_path, executor="serial", progress=False
+        backend or SyntheticBackend(), spec, csv_path=csv_path, executor="serial", progress=False
     )
     outcome.write_polygons_csv(tmp_path / f"{stem}_polygons.csv")
     return csv_path, outcome
@@ -89,6 +90,29 @@ def test_results_script_refuses_a_sweep_that_does_not_match_its_polygons(tmp_pat
         w.writerows(rows)
     with pytest.raises(ValueError, match="does not replay"):
         results_md.read_sweep(csv_path)
+
+
+def test_rate_comparison_matches_trial_for_trial_and_shows_a_moved_vertex(tmp_path):
+    """Two sweeps of one backend agree trial for trial; a backend whose method 2 holds 12 %
+    less moves that method's vertices (and outcomes), and only that method's."""
+    fast, _ = synthetic_sweep(tmp_path, "rates_wholebody_quick_p70_2ms")
+    slow, _ = synthetic_sweep(tmp_path, "rates_wholebody_quick_p70_0p5ms")
+    assert rate_polygons.default_pairs(tmp_path) == [(fast, slow)]
+    for row in rate_polygons.compare(fast, slow):
+        assert row[2] == row[3] and row[4] == row[5], row  # vertices, areas
+        shared = int(row[7].split(" of ")[1])
+        assert shared > 0 and row[7] == f"{shared} of {shared}", row
+        assert row[8].startswith("0 "), row
+    weaker = SyntheticBackend()
+    weaker.scales["cpmpc_khadiv"] *= 0.88
+    other, _ = synthetic_sweep(tmp_path, "other_p70", backend=weaker)
+    rows = {row[0]: row for row in rate_polygons.compare(fast, other)}
+    assert rows["proposed"][2] == rows["proposed"][3]
+    moved = rows["cpmpc_khadiv"]
+    assert moved[2] != moved[3] and float(moved[5]) < float(moved[4])
+    same, shared = (int(v) for v in moved[7].split(" of "))
+    assert same < shared
+    assert float(moved[8].split()[0]) > 0.0
 
 
 def test_readme_is_a_front_door():
