@@ -5,8 +5,8 @@
 #
 # The interpreter: $CPSTEP_PYTHON if set; else the operating system's /usr/bin/python3 when it
 # is 3.11 or 3.12 and has venv; else python3 on PATH. Distribution builds of CPython are
-# compiled with profile-guided and link-time optimisation, a default pyenv or source build is
-# not, and the closed loop's Python callbacks run measurably slower on the latter
+# usually compiled with profile-guided and link-time optimisation, a default pyenv or source
+# build is not, and the closed loop's Python callbacks run measurably slower on the latter
 # (docs/runs.md, Speed). A .venv made from another interpreter is made again.
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
