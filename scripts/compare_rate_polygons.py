@@ -96,17 +96,18 @@ def main(argv=None) -> int:
         if not sep:
             parser.error(f"{text!r}: a pair is FAST.csv:SLOW.csv")
         pairs.append((Path(fast), Path(slow)))
+    first, second = ("first", "second") if pairs else ("2 ms", "0.5 ms")
     pairs = pairs or default_pairs()
     if not pairs:
         parser.error(f"no rates_wholebody_quick_*_2ms.csv with a _0p5ms partner in {RESULTS}")
     header = [
         "method",
         "case",
-        "vertices, first [N s]",
-        "vertices, second [N s]",
-        "area, first",
-        "area, second",
-        "trials at the same impulse (of first / second)",
+        f"vertices at {first} (0 / 90 / 180 / 270 deg) [N s]",
+        f"vertices at {second} [N s]",
+        f"area at {first}",
+        f"area at {second}",
+        f"trials at the same impulse (of {first} / {second})",
         "same outcome",
         "largest vertex difference [N s]",
     ]
@@ -116,10 +117,10 @@ def main(argv=None) -> int:
     for fast, slow in pairs:
         for row in compare(fast, slow):
             print("| " + " | ".join(row) + " |")
-        first, second = read_sweep(fast), read_sweep(slow)
+        a, b = read_sweep(fast), read_sweep(slow)
         notes.append(
-            f"- first {fast.name} ({first.trials} trials, {first.trial_time_s:.0f} s of trial "
-            f"time), second {slow.name} ({second.trials} trials, {second.trial_time_s:.0f} s)"
+            f"- {first}: {fast.name} ({a.trials} trials, {a.trial_time_s:.0f} s of trial time); "
+            f"{second}: {slow.name} ({b.trials} trials, {b.trial_time_s:.0f} s)"
         )
     print()
     print("\n".join(notes))
