@@ -51,7 +51,11 @@ def outcomes(path: Path) -> dict:
 
 def compare(fast: Path, slow: Path) -> list[list[str]]:
     """Table rows (see the module docstring) of one pair."""
-    a, b = read_sweep(fast), read_sweep(slow)
+    return rows_of(fast, slow, read_sweep(fast), read_sweep(slow))
+
+
+def rows_of(fast: Path, slow: Path, a, b) -> list[list[str]]:
+    """`compare` on the pair's sweeps ``a``, ``b`` already read from ``fast``, ``slow``."""
     if (a.methods, a.cases, a.directions) != (b.methods, b.cases, b.directions):
         raise ValueError(
             f"{fast.name} and {slow.name} sweep different methods, cases or directions"
@@ -115,9 +119,9 @@ def main(argv=None) -> int:
     print("|" + "---|" * len(header))
     notes = []
     for fast, slow in pairs:
-        for row in compare(fast, slow):
-            print("| " + " | ".join(row) + " |")
         a, b = read_sweep(fast), read_sweep(slow)
+        for row in rows_of(fast, slow, a, b):
+            print("| " + " | ".join(row) + " |")
         notes.append(
             f"- {first}: {fast.name} ({a.trials} trials, {a.trial_time_s:.0f} s of trial time); "
             f"{second}: {slow.name} ({b.trials} trials, {b.trial_time_s:.0f} s)"
